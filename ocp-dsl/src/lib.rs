@@ -1,0 +1,4 @@
+//! The `.ocp` modelling language.
+pub mod ast;
+pub mod diagnostics;
+pub mod parser;
