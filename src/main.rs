@@ -1,1 +1,5 @@
-fn main(){}
+//! The `ocp` command line. All logic lives in the crates; see `ocp help`.
+fn main() {
+    let code = ocp::cli::run(std::env::args().collect());
+    std::process::exit(code);
+}

@@ -1,1 +1,5 @@
-pub fn x(){}
+//! Continuous optimal control problems, their Gauss pseudospectral
+//! transcription and the sparse SQP that solves it.
+pub mod problem;
+
+pub use problem::{OcpModel, ProblemInfo};

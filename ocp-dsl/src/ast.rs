@@ -91,6 +91,8 @@ pub enum Cond {
     And(Vec<Cond>),
     Not(Box<Cond>),
     Cmp(CmpOp, Expr, Expr, Span),
+    /// A bare number or expression used as a condition (rejected, E024).
+    Bare(Expr),
 }
 
 /// A unit annotation such as `kg*m^2/s`.
@@ -264,6 +266,7 @@ pub struct GuessEntry {
 #[derive(Clone, Debug, PartialEq)]
 pub enum SeedValue {
     Names(Vec<Ident>),
+    Tuple(Vec<Expr>),
     Str(String),
     Expr(Expr),
 }

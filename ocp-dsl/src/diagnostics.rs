@@ -207,7 +207,11 @@ impl SourceFile {
 
     /// Renders all diagnostics, errors and warnings in source order.
     pub fn render_all(&self, diags: &[Diagnostic]) -> String {
-        diags.iter().map(|d| self.render(d)).collect::<Vec<_>>().join("\n")
+        diags
+            .iter()
+            .map(|d| self.render(d))
+            .collect::<Vec<_>>()
+            .join("\n")
     }
 }
 

@@ -182,10 +182,25 @@ fn rule_name(r: &Rule) -> String {
         Rule::rel => "a relation ('<=', '>=' or '=')",
         Rule::cmp => "a comparison",
         Rule::EOI => "the end of the file",
-        Rule::header | Rule::constants | Rule::parameters | Rule::table | Rule::function
-        | Rule::time_decl | Rule::variables | Rule::states | Rule::controls | Rule::define
-        | Rule::dynamics | Rule::path | Rule::initial | Rule::final_block | Rule::boundary
-        | Rule::objective | Rule::guess | Rule::seed | Rule::solver => "a block",
+        Rule::header
+        | Rule::constants
+        | Rule::parameters
+        | Rule::table
+        | Rule::function
+        | Rule::time_decl
+        | Rule::variables
+        | Rule::states
+        | Rule::controls
+        | Rule::define
+        | Rule::dynamics
+        | Rule::path
+        | Rule::initial
+        | Rule::final_block
+        | Rule::boundary
+        | Rule::objective
+        | Rule::guess
+        | Rule::seed
+        | Rule::solver => "a block",
         Rule::value_decl | Rule::var_decl => "a declaration",
         Rule::constraint | Rule::con_for => "a constraint",
         Rule::dyn_eq => "an equation 'der(x) = ...;'",
@@ -363,11 +378,13 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             format!("expected ';' at the end of line {line}"),
         )
         .with_label("add ';' here")
-        .with_secondary(Span::new(pos, pos + next_len), "the next statement starts here");
+        .with_secondary(
+            Span::new(pos, pos + next_len),
+            "the next statement starts here",
+        );
     }
     if semicolon_helps(text, prev_end, pos) && next_char.is_some() {
-        return Diagnostic::error("P001", here, "expected ';'")
-            .with_label("add ';' before this");
+        return Diagnostic::error("P001", here, "expected ';'").with_label("add ';' before this");
     }
     // generic: pest's positives in plain words
     let mut wanted: Vec<String> = positives.iter().map(rule_name).collect();
@@ -413,7 +430,10 @@ fn semicolon_helps(text: &str, at: usize, err_pos: usize) -> bool {
 
 /// The byte offset of a `(` before `pos` that is not closed, in the current statement.
 fn unclosed_paren(text: &str, pos: usize) -> Option<usize> {
-    let stmt_start = text[..pos].rfind([';', '{', '}']).map(|p| p + 1).unwrap_or(0);
+    let stmt_start = text[..pos]
+        .rfind([';', '{', '}'])
+        .map(|p| p + 1)
+        .unwrap_or(0);
     let mut stack = Vec::new();
     let mut in_comment = false;
     for (i, c) in text[stmt_start..pos].char_indices() {
@@ -441,7 +461,10 @@ fn build_file(file: Pair<Rule>) -> File {
             Rule::header => {
                 let mut it = p.into_inner();
                 let name = ident(it.next().unwrap());
-                let description = it.next().filter(|q| q.as_rule() == Rule::string).map(string);
+                let description = it
+                    .next()
+                    .filter(|q| q.as_rule() == Rule::string)
+                    .map(string);
                 out.header = Some(Header {
                     name,
                     description,
@@ -827,6 +850,7 @@ fn seed(p: Pair<Rule>) -> Seed {
             let value_span = span_of(&v);
             let value = match v.as_rule() {
                 Rule::names => SeedValue::Names(v.into_inner().map(ident).collect()),
+                Rule::tuple => SeedValue::Tuple(v.into_inner().map(build_expr).collect()),
                 Rule::string => SeedValue::Str(string(v)),
                 _ => SeedValue::Expr(build_expr(v)),
             };
@@ -929,7 +953,9 @@ pub(crate) fn build_expr(p: Pair<Rule>) -> Expr {
         .map_postfix(|lhs, op| {
             let span = lhs.span.to(span_of(&op));
             let kind = match op.as_rule() {
-                Rule::call => ExprKind::Call(Box::new(lhs), op.into_inner().map(build_expr).collect()),
+                Rule::call => {
+                    ExprKind::Call(Box::new(lhs), op.into_inner().map(build_expr).collect())
+                }
                 Rule::index => {
                     ExprKind::Index(Box::new(lhs), op.into_inner().map(build_expr).collect())
                 }
@@ -1016,7 +1042,14 @@ fn cond(p: Pair<Rule>) -> Cond {
                 cond(first)
             }
         }
-        Rule::cond_atom => cond(p.into_inner().next().unwrap()),
+        Rule::cond_atom => {
+            let q = p.into_inner().next().unwrap();
+            if q.as_rule() == Rule::expr {
+                Cond::Bare(build_expr(q))
+            } else {
+                cond(q)
+            }
+        }
         Rule::cmp_expr => {
             let span = span_of(&p);
             let mut it = p.into_inner();
@@ -1058,7 +1091,9 @@ mod tests {
                 ix.iter().map(show).collect::<Vec<_>>().join(", ")
             ),
             ExprKind::Field(a, f) => format!("{}.{}", show(a), f.name),
-            ExprKind::Array(v) => format!("[{}]", v.iter().map(show).collect::<Vec<_>>().join(", ")),
+            ExprKind::Array(v) => {
+                format!("[{}]", v.iter().map(show).collect::<Vec<_>>().join(", "))
+            }
             ExprKind::If(..) => "if(..)".into(),
         }
     }

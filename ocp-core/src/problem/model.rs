@@ -1,0 +1,51 @@
+use super::{ProblemInfo, SparsityPattern};
+
+/// Initial-guess values a model supplies for one instant; `None` leaves the
+/// toolkit's default (see the language reference, section 1.8).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GuessValues {
+    pub states: Vec<Option<f64>>,
+    pub controls: Vec<Option<f64>>,
+}
+
+/// The seam between a model (compiled from a `.ocp` file, or written in
+/// Rust) and the transcription. See the module documentation for the two
+/// function families and their input and output layouts.
+///
+/// Jacobian values are written in the order of the matching pattern's
+/// entries; Hessian values are those of the weighted sum
+/// `sum_k w_k out_k`, lower triangle, in the order of the Hessian pattern.
+/// Evaluations never panic on non-finite input; they may return NaN, which
+/// the caller checks.
+pub trait OcpModel: Send + Sync {
+    fn info(&self) -> &ProblemInfo;
+
+    /// `out = [f; g; L]` at `z = [x, u, s, t]`.
+    fn point(&self, z: &[f64], out: &mut [f64]);
+    fn point_jacobian_pattern(&self) -> &SparsityPattern;
+    fn point_jacobian(&self, z: &[f64], values: &mut [f64]);
+    fn point_hessian_pattern(&self) -> &SparsityPattern;
+    fn point_hessian(&self, z: &[f64], weights: &[f64], values: &mut [f64]);
+
+    /// `out = [J; b]` at `e = [x0, xf, s, q]`.
+    fn endpoint(&self, e: &[f64], out: &mut [f64]);
+    fn endpoint_jacobian_pattern(&self) -> &SparsityPattern;
+    fn endpoint_jacobian(&self, e: &[f64], values: &mut [f64]);
+    fn endpoint_hessian_pattern(&self) -> &SparsityPattern;
+    fn endpoint_hessian(&self, e: &[f64], weights: &[f64], values: &mut [f64]);
+
+    /// Guesses of the static variables, `None` for the default (midpoint).
+    fn static_guess(&self) -> Vec<Option<f64>> {
+        vec![None; self.info().statics.len()]
+    }
+
+    /// The model's own guess at time `t` (normalized time `tau01` in [0, 1]),
+    /// given the guessed statics `s`.
+    fn guess_at(&self, _s: &[f64], _t: f64, _tau01: f64) -> GuessValues {
+        let info = self.info();
+        GuessValues {
+            states: vec![None; info.states.len()],
+            controls: vec![None; info.controls.len()],
+        }
+    }
+}

@@ -1,0 +1,4065 @@
+//! Names, tables, `for` expansion, function inlining and definitions; unit
+//! and variability checks; all the semantic diagnostics of section 3.3. The
+//! result is a set of expression graphs over the decision inputs.
+
+use crate::ast::{self, *};
+use crate::builtins::{self, Builtin};
+use crate::diagnostics::{suggestions, Diagnostic, SourceFile};
+use crate::ir::{BFn, Ex, Input, Kind, Range, UFn, Variability};
+use crate::units::{eval_unit, Dim, Ratio};
+use ocp_core::problem::{
+    ConstraintInfo, OptionValue, ProblemInfo, SeedSpec, Sense as CoreSense, TimeEnd, TimeInfo,
+    VariableInfo,
+};
+use std::collections::{HashMap, HashSet};
+
+/// The unit of an expression: known, unknown (undeclared names) or a bare
+/// literal, which takes whatever dimension its context needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum U {
+    Known(Dim),
+    Unknown,
+    Literal,
+}
+
+impl U {
+    fn known(self) -> Option<Dim> {
+        match self {
+            U::Known(d) => Some(d),
+            _ => None,
+        }
+    }
+}
+
+/// A lowered expression with its unit.
+#[derive(Clone, Debug)]
+struct L {
+    ex: Ex,
+    unit: U,
+}
+
+impl L {
+    fn lit(v: f64) -> L {
+        L {
+            ex: Ex::constant(v),
+            unit: U::Literal,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum End {
+    T0,
+    Tf,
+}
+
+impl End {
+    fn name(self) -> &'static str {
+        match self {
+            End::T0 => "t0",
+            End::Tf => "tf",
+        }
+    }
+}
+
+/// Where an expression is lowered; decides what names mean.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Ctx {
+    /// Parameter variability only: bounds, scales, table cells, constants.
+    Const,
+    /// Time-varying: dynamics, path, define.
+    Path,
+    /// Bare states evaluated at one end: initial, final, timed definitions.
+    At(End),
+    /// Static, with `x(t0)`, `x(tf)` and `integral(...)`: objective, boundary.
+    Endpoint,
+    /// Initial-guess expressions: `t`, statics at their guesses, `linear`, `interp`.
+    Guess,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DeclKind {
+    Constant,
+    Parameter,
+    Table,
+    Function,
+    State,
+    Control,
+    Static,
+    Definition,
+    TimeVar,
+}
+
+impl DeclKind {
+    fn noun(self) -> &'static str {
+        match self {
+            DeclKind::Constant => "constant",
+            DeclKind::Parameter => "parameter",
+            DeclKind::Table => "table",
+            DeclKind::Function => "function",
+            DeclKind::State => "state",
+            DeclKind::Control => "control",
+            DeclKind::Static => "static variable",
+            DeclKind::Definition => "definition",
+            DeclKind::TimeVar => "time variable",
+        }
+    }
+    fn article(self) -> &'static str {
+        match self {
+            DeclKind::State | DeclKind::Static => "a",
+            _ if self.noun().starts_with(['a', 'e', 'i', 'o', 'u']) => "an",
+            _ => "a",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Decl {
+    kind: DeclKind,
+    index: usize,
+    span: Span,
+}
+
+#[derive(Clone, Debug)]
+enum Slot {
+    Pending,
+    Visiting,
+    Done(f64, U),
+    Failed,
+}
+
+struct ValueData<'a> {
+    decl: &'a ValueDecl,
+    is_param: bool,
+    slot: Slot,
+}
+
+struct TableData<'a> {
+    ast: &'a ast::Table,
+    columns: Vec<(String, U)>,
+    cells: Vec<Vec<Slot>>,
+}
+
+#[derive(Clone, Debug)]
+struct VarData {
+    name: String,
+    unit: U,
+    unit_text: Option<String>,
+    lo: f64,
+    hi: f64,
+    scale: Option<f64>,
+    description: Option<String>,
+    span: Span,
+}
+
+impl VarData {
+    fn range(&self) -> Range {
+        Range::new(self.lo, self.hi)
+    }
+}
+
+#[derive(Clone, Debug)]
+struct DefInstance<'a> {
+    entry: &'a DefEntry,
+    env: Vec<(String, i64)>,
+}
+
+struct DefFamily<'a> {
+    arity: usize,
+    span: Span,
+    instances: HashMap<Vec<i64>, DefInstance<'a>>,
+}
+
+#[derive(Clone, Debug)]
+enum Bind {
+    Int(i64),
+    Val(L),
+}
+
+#[derive(Clone, Debug, Default)]
+struct Scope {
+    vars: Vec<(String, Bind)>,
+    /// Inside the body of this function: states and controls are not visible.
+    func: Option<String>,
+}
+
+impl Scope {
+    fn get(&self, name: &str) -> Option<&Bind> {
+        self.vars
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, b)| b)
+    }
+    fn with(&self, name: &str, b: Bind) -> Scope {
+        let mut s = self.clone();
+        s.vars.push((name.to_string(), b));
+        s
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+enum EndVal {
+    Fixed(f64),
+    Static(usize),
+}
+
+/// The resolved problem: expression graphs of the two function families,
+/// the problem description and the initial guess.
+#[derive(Debug)]
+pub struct Resolved {
+    pub info: ProblemInfo,
+    pub dynamics: Vec<Ex>,
+    pub path: Vec<Ex>,
+    pub integrands: Vec<Ex>,
+    pub objective: Ex,
+    pub boundary: Vec<Ex>,
+    pub static_guess: Vec<Option<f64>>,
+    /// Guess expressions over `Input::Time` and `Input::Tau`.
+    pub state_guess: Vec<Option<Ex>>,
+    pub control_guess: Vec<Option<Ex>>,
+}
+
+/// The solver options the toolkit knows, with their value types.
+pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
+    ("nodes", OptKind::Int(2)),
+    ("segments", OptKind::Int(1)),
+    ("tol", OptKind::Positive),
+    ("constr_tol", OptKind::Positive),
+    ("max_iter", OptKind::Int(1)),
+    ("hessian", OptKind::Choice(&["exact", "bfgs"])),
+    ("merit", OptKind::Choice(&["l1"])),
+    ("scaling", OptKind::Choice(&["bounds", "none"])),
+    ("print_level", OptKind::Int(0)),
+    ("output", OptKind::Text),
+    ("qp", OptKind::Choice(&["clarabel", "osqp"])),
+    ("time_limit", OptKind::Positive),
+    ("mesh", OptKind::Choice(&["none", "hp"])),
+    ("mesh_tol", OptKind::Positive),
+    ("max_mesh_iter", OptKind::Int(0)),
+];
+
+#[derive(Clone, Copy, Debug)]
+pub enum OptKind {
+    /// An integer at least this large.
+    Int(i64),
+    Positive,
+    Choice(&'static [&'static str]),
+    Text,
+}
+
+/// The settings of `seed pso { }`, with their kinds.
+const SEED_KEYS: &[&str] = &[
+    "plane",
+    "heading",
+    "speed",
+    "waypoints",
+    "particles",
+    "iterations",
+    "rng",
+    "inertia",
+    "c1",
+    "c2",
+    "penalty",
+];
+
+struct Resolver<'a> {
+    src: &'a SourceFile,
+    diags: Vec<Diagnostic>,
+    globals: HashMap<String, Decl>,
+    values: Vec<ValueData<'a>>,
+    tables: Vec<TableData<'a>>,
+    functions: Vec<&'a ast::Function>,
+    fn_stack: Vec<String>,
+    states: Vec<VarData>,
+    controls: Vec<VarData>,
+    statics: Vec<VarData>,
+    time_name: String,
+    time_unit: U,
+    time_unit_text: Option<String>,
+    t0: EndVal,
+    tf: EndVal,
+    def_names: Vec<String>,
+    defs: Vec<DefFamily<'a>>,
+    def_cache: HashMap<(usize, Vec<i64>, Ctx), L>,
+    def_visiting: Vec<(usize, Vec<i64>)>,
+    dyn_rhs: Vec<Option<L>>,
+    in_dynamics: Option<usize>,
+    integrands: Vec<Ex>,
+    integral_names: Vec<String>,
+    in_integral: bool,
+    static_guess_values: Vec<f64>,
+    /// What a constant context is, for messages ("bound of 'vx'").
+    const_what: String,
+    /// The code for a too-high variability in a constant context.
+    const_code: &'static str,
+    /// Where an endpoint expression is ("the objective").
+    endpoint_what: &'static str,
+    for_indices: Vec<(String, Span)>,
+    /// W080 warnings for `abs` that a later `abs(z)^even` rewrite may retract.
+    pending_abs: Vec<(Ex, Diagnostic)>,
+    lints: Vec<Diagnostic>,
+    /// `--set name=value` overrides of parameters.
+    overrides: Vec<(String, f64)>,
+}
+
+fn fmt_num(v: f64) -> String {
+    if v == f64::INFINITY {
+        "inf".into()
+    } else if v == f64::NEG_INFINITY {
+        "-inf".into()
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Resolves a parsed file. Returns the resolved problem when there is no
+/// error, and every diagnostic (errors and warnings) found.
+pub fn resolve(
+    file: &ast::File,
+    src: &SourceFile,
+    overrides: &[(String, f64)],
+) -> (Option<Resolved>, Vec<Diagnostic>) {
+    let mut r = Resolver {
+        src,
+        diags: Vec::new(),
+        globals: HashMap::new(),
+        values: Vec::new(),
+        tables: Vec::new(),
+        functions: Vec::new(),
+        fn_stack: Vec::new(),
+        states: Vec::new(),
+        controls: Vec::new(),
+        statics: Vec::new(),
+        time_name: "t".into(),
+        time_unit: U::Unknown,
+        time_unit_text: None,
+        t0: EndVal::Fixed(0.0),
+        tf: EndVal::Fixed(1.0),
+        def_names: Vec::new(),
+        defs: Vec::new(),
+        def_cache: HashMap::new(),
+        def_visiting: Vec::new(),
+        dyn_rhs: Vec::new(),
+        in_dynamics: None,
+        integrands: Vec::new(),
+        integral_names: Vec::new(),
+        in_integral: false,
+        static_guess_values: Vec::new(),
+        const_what: String::new(),
+        const_code: "E028",
+        endpoint_what: "the objective",
+        for_indices: Vec::new(),
+        pending_abs: Vec::new(),
+        lints: Vec::new(),
+        overrides: overrides.to_vec(),
+    };
+    let out = r.run(file, overrides);
+    let mut diags = r.diags;
+    diags.extend(r.pending_abs.into_iter().map(|(_, d)| d));
+    diags.extend(r.lints);
+    // one diagnostic per (code, place): an inlined function reports once
+    let mut seen = HashSet::new();
+    diags.retain(|d| seen.insert((d.code, d.primary.span, d.message.clone())));
+    diags.sort_by_key(|d| (d.severity, d.primary.span.start));
+    let has_errors = diags.iter().any(|d| d.is_error());
+    (if has_errors { None } else { out }, diags)
+}
+
+impl<'a> Resolver<'a> {
+    fn err(&mut self, code: &'static str, span: Span, msg: impl Into<String>) -> &mut Diagnostic {
+        self.diags.push(Diagnostic::error(code, span, msg));
+        self.diags.last_mut().unwrap()
+    }
+    fn warn(&mut self, code: &'static str, span: Span, msg: impl Into<String>) -> &mut Diagnostic {
+        self.lints.push(Diagnostic::warning(code, span, msg));
+        self.lints.last_mut().unwrap()
+    }
+    fn line(&self, span: Span) -> usize {
+        self.src.line_col(span.start).0
+    }
+    fn snippet(&self, span: Span) -> String {
+        let s = self.src.snippet(span);
+        let s: String = s.split_whitespace().collect::<Vec<_>>().join(" ");
+        if s.chars().count() > 60 {
+            format!("{}…", s.chars().take(57).collect::<String>())
+        } else {
+            s
+        }
+    }
+
+    // ------------------------------------------------------------ declarations
+
+    fn declare(&mut self, id: &Ident, kind: DeclKind, index: usize) {
+        if let Some(b) = builtins::lookup(&id.name) {
+            let is_time_end = matches!(id.name.as_str(), "t0" | "tf") && kind == DeclKind::Static;
+            if !is_time_end {
+                let msg = match id.name.as_str() {
+                    "tf" => "'tf' is reserved for the final time; use it in 'time t in [0, tf]' and declare it in variables { }".to_string(),
+                    "t0" => "'t0' is reserved for the initial time; use it in 'time t in [t0, tf]' and declare it in variables { }".to_string(),
+                    n => format!("'{n}' is a built-in {} and cannot be declared", b.noun()),
+                };
+                self.err("E003", id.span, msg).primary.message = "reserved name".into();
+                return;
+            }
+        }
+        if let Some(prev) = self.globals.get(&id.name) {
+            let line = self.line(prev.span);
+            let (k, span) = (prev.kind, prev.span);
+            self.err(
+                "E002",
+                id.span,
+                format!(
+                    "'{}' is already declared as {} {} (line {line})",
+                    id.name,
+                    k.article(),
+                    k.noun()
+                ),
+            )
+            .secondary
+            .push(crate::diagnostics::Label {
+                span,
+                message: "first declared here".into(),
+            });
+            return;
+        }
+        self.globals.insert(
+            id.name.clone(),
+            Decl {
+                kind,
+                index,
+                span: id.span,
+            },
+        );
+    }
+
+    fn collect(&mut self, file: &'a ast::File) {
+        for (item, _) in &file.items {
+            match item {
+                Item::Constants(v) | Item::Parameters(v) => {
+                    let is_param = matches!(item, Item::Parameters(_));
+                    for d in v {
+                        let kind = if is_param {
+                            DeclKind::Parameter
+                        } else {
+                            DeclKind::Constant
+                        };
+                        self.declare(&d.name, kind, self.values.len());
+                        self.values.push(ValueData {
+                            decl: d,
+                            is_param,
+                            slot: Slot::Pending,
+                        });
+                    }
+                }
+                Item::Table(t) => {
+                    self.declare(&t.name, DeclKind::Table, self.tables.len());
+                    let mut columns = Vec::new();
+                    let mut seen = HashSet::new();
+                    for c in &t.columns {
+                        if !seen.insert(c.name.name.clone()) {
+                            self.err(
+                                "E002",
+                                c.name.span,
+                                format!(
+                                    "table '{}' has two columns named '{}'",
+                                    t.name.name, c.name.name
+                                ),
+                            );
+                        }
+                        let u = self.unit_of(c.unit.as_ref());
+                        columns.push((c.name.name.clone(), u));
+                    }
+                    for row in &t.rows {
+                        if row.cells.len() != t.columns.len() {
+                            self.err(
+                                "E022",
+                                row.span,
+                                format!(
+                                    "table '{}' has {} columns but this row has {} cells",
+                                    t.name.name,
+                                    t.columns.len(),
+                                    row.cells.len()
+                                ),
+                            );
+                        }
+                    }
+                    let cells = t
+                        .rows
+                        .iter()
+                        .map(|r| vec![Slot::Pending; r.cells.len()])
+                        .collect();
+                    self.tables.push(TableData {
+                        ast: t,
+                        columns,
+                        cells,
+                    });
+                }
+                Item::Function(f) => {
+                    self.declare(&f.name, DeclKind::Function, self.functions.len());
+                    self.functions.push(f);
+                    let mut seen = HashSet::new();
+                    for p in &f.params {
+                        if !seen.insert(p.name.clone()) {
+                            self.err(
+                                "E002",
+                                p.span,
+                                format!(
+                                    "function '{}' has two parameters named '{}'",
+                                    f.name.name, p.name
+                                ),
+                            );
+                        }
+                    }
+                }
+                Item::Time(t) => {
+                    self.declare(&t.name, DeclKind::TimeVar, 0);
+                }
+                Item::Variables(v) => {
+                    for d in v {
+                        self.declare(&d.name, DeclKind::Static, self.statics.len());
+                        let v = self.var_stub(d);
+                        self.statics.push(v);
+                    }
+                }
+                Item::States(v) => {
+                    for d in v {
+                        self.declare(&d.name, DeclKind::State, self.states.len());
+                        let v = self.var_stub(d);
+                        self.states.push(v);
+                    }
+                }
+                Item::Controls(v) => {
+                    for d in v {
+                        self.declare(&d.name, DeclKind::Control, self.controls.len());
+                        let v = self.var_stub(d);
+                        self.controls.push(v);
+                    }
+                }
+                Item::Define(items) => self.collect_defs(items),
+                _ => {}
+            }
+        }
+    }
+
+    fn var_stub(&mut self, d: &VarDecl) -> VarData {
+        let unit = self.unit_of(d.unit.as_ref());
+        VarData {
+            name: d.name.name.clone(),
+            unit,
+            unit_text: d
+                .unit
+                .as_ref()
+                .map(|u| self.src.snippet(u.span).trim().to_string()),
+            lo: f64::NEG_INFINITY,
+            hi: f64::INFINITY,
+            scale: None,
+            description: d.description.clone(),
+            span: d.name.span,
+        }
+    }
+
+    fn collect_defs(&mut self, items: &'a [DefItem]) {
+        for it in items {
+            match it {
+                DefItem::For(iters, inner, _) => {
+                    for i in iters {
+                        self.for_indices.push((i.var.name.clone(), i.var.span));
+                    }
+                    self.collect_defs(inner);
+                }
+                DefItem::Entry(e) => {
+                    if let Some(&Decl {
+                        kind: DeclKind::Definition,
+                        index,
+                        ..
+                    }) = self.globals.get(&e.name.name)
+                    {
+                        // another member of a family: arity must agree
+                        if self.defs[index].arity != e.indices.len() || e.indices.is_empty() {
+                            self.declare(&e.name, DeclKind::Definition, 0);
+                        }
+                        continue;
+                    }
+                    self.declare(&e.name, DeclKind::Definition, self.defs.len());
+                    self.def_names.push(e.name.name.clone());
+                    self.defs.push(DefFamily {
+                        arity: e.indices.len(),
+                        span: e.name.span,
+                        instances: HashMap::new(),
+                    });
+                }
+            }
+        }
+    }
+
+    fn unit_of(&mut self, u: Option<&Unit>) -> U {
+        match u {
+            None => U::Unknown,
+            Some(u) => match eval_unit(u, &mut self.diags) {
+                Some(d) => U::Known(d),
+                None => U::Unknown,
+            },
+        }
+    }
+
+    // ------------------------------------------------------------ constants
+
+    fn value_of(&mut self, idx: usize, use_span: Span) -> Option<L> {
+        match self.values[idx].slot.clone() {
+            Slot::Done(v, u) => Some(L {
+                ex: Ex::constant(v),
+                unit: u,
+            }),
+            Slot::Failed => None,
+            Slot::Visiting => {
+                let name = self.values[idx].decl.name.name.clone();
+                let chain: Vec<String> = self
+                    .values
+                    .iter()
+                    .filter(|v| matches!(v.slot, Slot::Visiting))
+                    .map(|v| v.decl.name.name.clone())
+                    .collect();
+                let kind = if self.values[idx].is_param {
+                    "parameters"
+                } else {
+                    "constants"
+                };
+                let mut cyc = chain.clone();
+                cyc.push(name.clone());
+                self.err(
+                    "E006",
+                    use_span,
+                    format!(
+                        "{kind} {} depend on each other: {}",
+                        chain
+                            .iter()
+                            .map(|c| format!("'{c}'"))
+                            .collect::<Vec<_>>()
+                            .join(" and "),
+                        cyc.join(" -> ")
+                    ),
+                );
+                for v in self.values.iter_mut() {
+                    if matches!(v.slot, Slot::Visiting) {
+                        v.slot = Slot::Failed;
+                    }
+                }
+                None
+            }
+            Slot::Pending => {
+                self.values[idx].slot = Slot::Visiting;
+                let d = self.values[idx].decl;
+                let what = format!(
+                    "{} '{}'",
+                    if self.values[idx].is_param {
+                        "parameter"
+                    } else {
+                        "constant"
+                    },
+                    d.name.name
+                );
+                let declared = self.unit_of(d.unit.as_ref());
+                let l = self.lower_const(&d.value, &what);
+                if matches!(self.values[idx].slot, Slot::Failed) {
+                    return None;
+                }
+                match l {
+                    Some((v, u)) => {
+                        if let (Some(a), Some(b)) = (declared.known(), u.known()) {
+                            if a != b {
+                                self.err(
+                                    "E070",
+                                    d.value.span,
+                                    format!("{what} is declared in {a} but its value has unit {b}"),
+                                );
+                            }
+                        }
+                        let unit = if declared == U::Unknown && u == U::Literal {
+                            U::Unknown
+                        } else if declared != U::Unknown {
+                            declared
+                        } else {
+                            u
+                        };
+                        let v = self.values[idx]
+                            .is_param
+                            .then(|| self.override_of(&d.name.name))
+                            .flatten()
+                            .unwrap_or(v);
+                        self.values[idx].slot = Slot::Done(v, unit);
+                        Some(L {
+                            ex: Ex::constant(v),
+                            unit,
+                        })
+                    }
+                    None => {
+                        self.values[idx].slot = Slot::Failed;
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    fn override_of(&self, name: &str) -> Option<f64> {
+        self.overrides
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+    }
+
+    fn cell_of(&mut self, t: usize, row: usize, col: usize, span: Span) -> Option<L> {
+        let unit = self.tables[t]
+            .columns
+            .get(col)
+            .map(|c| c.1)
+            .unwrap_or(U::Unknown);
+        match self.tables[t].cells[row][col].clone() {
+            Slot::Done(v, _) => Some(L {
+                ex: Ex::constant(v),
+                unit: if unit == U::Unknown { U::Literal } else { unit },
+            }),
+            Slot::Failed => None,
+            Slot::Visiting => {
+                let name = self.tables[t].ast.name.name.clone();
+                self.err(
+                    "E006",
+                    span,
+                    format!(
+                        "a cell of table '{name}' depends on itself (row {}, column {})",
+                        row + 1,
+                        col + 1
+                    ),
+                );
+                self.tables[t].cells[row][col] = Slot::Failed;
+                None
+            }
+            Slot::Pending => {
+                self.tables[t].cells[row][col] = Slot::Visiting;
+                let ast = self.tables[t].ast;
+                let cell = &ast.rows[row].cells[col];
+                let what = format!(
+                    "cell ({}, {}) of table '{}'",
+                    row + 1,
+                    col + 1,
+                    ast.name.name
+                );
+                match self.lower_const(cell, &what) {
+                    Some((v, u)) => {
+                        if let (Some(a), Some(b)) = (unit.known(), u.known()) {
+                            if a != b {
+                                self.err(
+                                    "E070",
+                                    cell.span,
+                                    format!(
+                                        "column '{}' is in {a} but this cell has unit {b}",
+                                        ast.columns[col].name.name
+                                    ),
+                                );
+                            }
+                        }
+                        self.tables[t].cells[row][col] = Slot::Done(v, u);
+                        Some(L {
+                            ex: Ex::constant(v),
+                            unit: if unit == U::Unknown { U::Literal } else { unit },
+                        })
+                    }
+                    None => {
+                        self.tables[t].cells[row][col] = Slot::Failed;
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    /// Lowers an expression that must be a parameter-variability constant.
+    fn lower_const(&mut self, e: &Expr, what: &str) -> Option<(f64, U)> {
+        self.lower_const_in(e, what, &Scope::default())
+    }
+
+    fn lower_const_in(&mut self, e: &Expr, what: &str, sc: &Scope) -> Option<(f64, U)> {
+        let saved = std::mem::replace(&mut self.const_what, what.to_string());
+        let l = self.lower(e, Ctx::Const, sc);
+        self.const_what = saved;
+        let l = l?;
+        match l.ex.as_const() {
+            Some(v) => Some((v, l.unit)),
+            None => {
+                // an input slipped through (should have been reported)
+                None
+            }
+        }
+    }
+
+    fn const_int(&mut self, e: &Expr, what: &str, sc: &Scope) -> Option<i64> {
+        let (v, _) = self.lower_const_in(e, what, sc)?;
+        if v.fract() != 0.0 || !v.is_finite() || v.abs() > 1e9 {
+            self.err(
+                "E022",
+                e.span,
+                format!("{what} must be an integer, found {}", fmt_num(v)),
+            );
+            return None;
+        }
+        Some(v as i64)
+    }
+
+    // ------------------------------------------------------------ lowering
+
+    fn lower(&mut self, e: &Expr, ctx: Ctx, sc: &Scope) -> Option<L> {
+        match &e.kind {
+            ExprKind::Number(v) => Some(L::lit(*v)),
+            ExprKind::Name(id) => self.lower_name(id, ctx, sc),
+            ExprKind::Unary(op, a) => {
+                let a = self.lower(a, ctx, sc)?;
+                Some(match op {
+                    UnOp::Neg => L {
+                        ex: Ex::un(UFn::Neg, a.ex),
+                        unit: a.unit,
+                    },
+                    UnOp::Pos => a,
+                })
+            }
+            ExprKind::Binary(op, a, b) => {
+                let la = self.lower(a, ctx, sc);
+                let lb = self.lower(b, ctx, sc);
+                let (la, lb) = (la?, lb?);
+                self.binary(*op, la, lb, a.span, b.span, e.span, ctx)
+            }
+            ExprKind::Call(f, args) => self.lower_call(f, args, e.span, ctx, sc),
+            ExprKind::Index(base, idx) => self.lower_index(base, idx, e.span, ctx, sc),
+            ExprKind::Field(base, col) => self.lower_field(base, col, e.span, ctx, sc),
+            ExprKind::Array(_) => {
+                self.err(
+                    "E092",
+                    e.span,
+                    "an array '[...]' is only allowed as an argument of interp(...)",
+                );
+                None
+            }
+            ExprKind::If(c, a, b) => {
+                let lc = self.lower_cond(c, ctx, sc);
+                let la = self.lower(a, ctx, sc);
+                let lb = self.lower(b, ctx, sc);
+                let (lc, la, lb) = (lc?, la?, lb?);
+                self.same_unit("E070", &la, &lb, a.span, b.span, "if() branches");
+                if lc.var() > Variability::Constant {
+                    let d = Diagnostic::warning(
+                        "W081",
+                        e.span,
+                        format!(
+                            "branch on '{}' makes the model discontinuous",
+                            self.snippet(cond_span(c))
+                        ),
+                    )
+                    .with_help("consider a blend a*w + b*(1 - w) with w = smooth_step(x, eps)");
+                    self.lints.push(d);
+                }
+                let unit = join_units(la.unit, lb.unit);
+                Some(L {
+                    ex: Ex::select(lc, la.ex, lb.ex),
+                    unit,
+                })
+            }
+        }
+    }
+
+    fn lower_cond(&mut self, c: &Cond, ctx: Ctx, sc: &Scope) -> Option<Ex> {
+        match c {
+            Cond::Or(v) | Cond::And(v) => {
+                let f = if matches!(c, Cond::Or(_)) {
+                    BFn::Or
+                } else {
+                    BFn::And
+                };
+                let mut acc: Option<Ex> = None;
+                let mut ok = true;
+                for x in v {
+                    match self.lower_cond(x, ctx, sc) {
+                        Some(e) => {
+                            acc = Some(match acc {
+                                None => e,
+                                Some(a) => Ex::bin(f, a, e),
+                            })
+                        }
+                        None => ok = false,
+                    }
+                }
+                if ok {
+                    acc
+                } else {
+                    None
+                }
+            }
+            Cond::Not(x) => {
+                let e = self.lower_cond(x, ctx, sc)?;
+                Some(Ex::bin(BFn::Eq, e, Ex::constant(0.0)))
+            }
+            Cond::Cmp(op, a, b, _) => {
+                let la = self.lower(a, ctx, sc);
+                let lb = self.lower(b, ctx, sc);
+                let (la, lb) = (la?, lb?);
+                self.same_unit("E070", &la, &lb, a.span, b.span, "compare");
+                let f = match op {
+                    CmpOp::Lt => BFn::Lt,
+                    CmpOp::Le => BFn::Le,
+                    CmpOp::Gt => BFn::Gt,
+                    CmpOp::Ge => BFn::Ge,
+                    CmpOp::Eq => BFn::Eq,
+                    CmpOp::Ne => BFn::Ne,
+                };
+                Some(Ex::bin(f, la.ex, lb.ex))
+            }
+            Cond::Bare(e) => {
+                self.err(
+                    "E024",
+                    e.span,
+                    format!("'{}' is a number, not a condition", self.snippet(e.span)),
+                )
+                .helps
+                .push("write a comparison such as 'x > 0'".into());
+                None
+            }
+        }
+    }
+
+    fn same_unit(
+        &mut self,
+        code: &'static str,
+        a: &L,
+        b: &L,
+        sa: Span,
+        sb: Span,
+        verb: &str,
+    ) -> bool {
+        if let (Some(x), Some(y)) = (a.unit.known(), b.unit.known()) {
+            if x != y {
+                let msg = match verb {
+                    "add" | "subtract" | "compare" => format!(
+                        "cannot {verb} '{}' [{x}] and '{}' [{y}]",
+                        self.snippet(sa),
+                        self.snippet(sb)
+                    ),
+                    _ => format!(
+                        "{verb} need equal units: '{}' [{x}] and '{}' [{y}]",
+                        self.snippet(sa),
+                        self.snippet(sb)
+                    ),
+                };
+                let d = Diagnostic::error(code, sb, msg)
+                    .with_label(y.to_string())
+                    .with_secondary(sa, x.to_string());
+                self.diags.push(d);
+                return false;
+            }
+        }
+        true
+    }
+
+    fn check_domain(&mut self, result: &Ex, inputs: &[&Ex], span: Span, what: &str) {
+        if let Some(v) = result.as_const() {
+            if !v.is_finite()
+                && inputs
+                    .iter()
+                    .all(|i| i.as_const().is_some_and(f64::is_finite))
+            {
+                let prefix = if self.const_what.is_empty() {
+                    String::new()
+                } else {
+                    format!("{} = ", self.const_what)
+                };
+                self.err(
+                    "E031",
+                    span,
+                    format!("{prefix}{}: {what}", self.snippet(span)),
+                );
+            }
+        }
+    }
+
+    fn binary(
+        &mut self,
+        op: BinOp,
+        a: L,
+        b: L,
+        sa: Span,
+        sb: Span,
+        span: Span,
+        ctx: Ctx,
+    ) -> Option<L> {
+        let _ = ctx;
+        match op {
+            BinOp::Add | BinOp::Sub => {
+                let verb = if op == BinOp::Add { "add" } else { "subtract" };
+                self.same_unit("E070", &a, &b, sa, sb, verb);
+                let f = if op == BinOp::Add { BFn::Add } else { BFn::Sub };
+                let ex = Ex::bin(f, a.ex.clone(), b.ex.clone());
+                self.check_domain(&ex, &[&a.ex, &b.ex], span, "the result is not a number");
+                Some(L {
+                    ex,
+                    unit: join_units(a.unit, b.unit),
+                })
+            }
+            BinOp::Mul | BinOp::Div => {
+                let unit = match (a.unit, b.unit) {
+                    (U::Known(x), U::Known(y)) => {
+                        U::Known(if op == BinOp::Mul { x.mul(y) } else { x.div(y) })
+                    }
+                    (U::Known(x), U::Literal) => U::Known(x),
+                    (U::Literal, U::Known(y)) => U::Known(if op == BinOp::Mul {
+                        y
+                    } else {
+                        Dim::NONE.div(y)
+                    }),
+                    (U::Literal, U::Literal) => U::Literal,
+                    _ => U::Unknown,
+                };
+                let ex = if op == BinOp::Mul {
+                    Ex::mul(a.ex.clone(), b.ex.clone())
+                } else {
+                    Ex::div(a.ex.clone(), b.ex.clone())
+                };
+                let what = if op == BinOp::Div && b.ex.as_const() == Some(0.0) {
+                    "division by zero"
+                } else {
+                    "the result is not a finite number"
+                };
+                self.check_domain(&ex, &[&a.ex, &b.ex], span, what);
+                Some(L { ex, unit })
+            }
+            BinOp::Pow => self.power(a, b, sa, sb, span),
+        }
+    }
+
+    fn power(&mut self, a: L, b: L, _sa: Span, sb: Span, span: Span) -> Option<L> {
+        if let Some(d) = b.unit.known() {
+            if !d.is_none() {
+                self.err(
+                    "E073",
+                    sb,
+                    format!("the exponent must be dimensionless, found {d}"),
+                );
+                return None;
+            }
+        }
+        let Some(q) = b.ex.as_const() else {
+            if let Some(d) = a.unit.known() {
+                if !d.is_none() {
+                    self.err(
+                        "E073",
+                        span,
+                        format!(
+                            "'{}': the exponent must be a constant when the base has a unit ({d})",
+                            self.snippet(span)
+                        ),
+                    );
+                    return None;
+                }
+            }
+            let unit = if a.unit == U::Literal {
+                U::Literal
+            } else {
+                a.unit
+            };
+            return Some(L {
+                ex: Ex::bin(BFn::Pow, a.ex, b.ex),
+                unit,
+            });
+        };
+        let unit = match a.unit {
+            U::Known(d) if !d.is_none() => match Ratio::approx(q) {
+                Some(r) => U::Known(d.pow(r)),
+                None => {
+                    self.err(
+                        "E073",
+                        sb,
+                        format!(
+                            "the exponent {q} of a base with unit {d} is not a simple fraction"
+                        ),
+                    );
+                    return None;
+                }
+            },
+            u => u,
+        };
+        let is_int = q.fract() == 0.0 && q.abs() <= 1e6;
+        let ex = if is_int {
+            let n = q as i32;
+            // abs(z)^p with even p is z^p: exact, and removes the kink
+            let base = match a.ex.kind() {
+                Kind::Un(UFn::Abs, z) if n % 2 == 0 => {
+                    let z = z.clone();
+                    self.pending_abs.retain(|(e, _)| !e.ptr_eq(&a.ex));
+                    z
+                }
+                _ => a.ex.clone(),
+            };
+            Ex::powi(base, n)
+        } else {
+            let r = a.ex.range();
+            if a.ex.depends_on_inputs() && r.lo <= 0.0 {
+                if q < 1.0 && q > 0.0 {
+                    self.warn(
+                        "W083",
+                        span,
+                        format!(
+                            "'{}' is not differentiable where its base is 0; the dual-number evaluator returns NaN there",
+                            self.snippet(span)
+                        ),
+                    )
+                    .helps
+                    .push("keep the guess and the solution away from that point, or use an equivalent smooth form (e.g. S - 1 >= 0 instead of S^(1/p) - 1 >= 0)".into());
+                } else {
+                    self.warn(
+                        "W082",
+                        span,
+                        format!(
+                            "'{}' with exponent {q} is not twice differentiable where its base is 0",
+                            self.snippet(span)
+                        ),
+                    )
+                    .helps
+                    .push("prefer an even integer exponent, or (z^2 + eps^2)^(p/2)".into());
+                }
+            }
+            Ex::powf(a.ex.clone(), q)
+        };
+        self.check_domain(
+            &ex,
+            &[&a.ex, &b.ex],
+            span,
+            "the result is not a finite number",
+        );
+        Some(L { ex, unit })
+    }
+
+    fn unknown_name(&mut self, id: &Ident, sc: &Scope) {
+        if let Some((_, span)) = self
+            .for_indices
+            .iter()
+            .find(|(n, _)| *n == id.name)
+            .cloned()
+        {
+            let line = self.line(span);
+            self.err(
+                "E004",
+                id.span,
+                format!(
+                    "'{}' is not defined here: it is only bound inside the for at line {line}",
+                    id.name
+                ),
+            );
+            return;
+        }
+        let mut cands: Vec<(String, String)> = self
+            .globals
+            .iter()
+            .map(|(n, d)| (n.clone(), d.kind.noun().to_string()))
+            .collect();
+        for (n, _) in &sc.vars {
+            cands.push((n.clone(), "local".into()));
+        }
+        cands.sort();
+        let names: Vec<&str> = cands.iter().map(|(n, _)| n.as_str()).collect();
+        let best = suggestions(&id.name, names.iter().copied(), 2);
+        let mut msg = format!("unknown name '{}'", id.name);
+        if !best.is_empty() {
+            let parts: Vec<String> = best
+                .iter()
+                .map(|b| {
+                    let kind = cands
+                        .iter()
+                        .find(|(n, _)| n == b)
+                        .map(|(_, k)| k.clone())
+                        .unwrap_or_default();
+                    format!("'{b}' ({kind})")
+                })
+                .collect();
+            msg.push_str(&format!("; did you mean {}?", parts.join(" or ")));
+        }
+        self.err("E001", id.span, msg).primary.message = "not declared".into();
+    }
+
+    fn impure(&mut self, id: &Ident, kind: DeclKind, sc: &Scope) -> bool {
+        if let Some(f) = &sc.func {
+            if matches!(
+                kind,
+                DeclKind::State
+                    | DeclKind::Control
+                    | DeclKind::Static
+                    | DeclKind::Definition
+                    | DeclKind::TimeVar
+            ) {
+                self.err(
+                    "E029",
+                    id.span,
+                    format!(
+                        "function '{f}' uses {} '{}'; pass it as an argument",
+                        kind.noun(),
+                        id.name
+                    ),
+                );
+                return true;
+            }
+        }
+        false
+    }
+
+    fn too_variable(&mut self, span: Span, what: &str) {
+        let msg = if self.const_what.is_empty() {
+            format!("{what} is not allowed in a constant expression")
+        } else {
+            format!("{} depends on {what}; it must be constant", self.const_what)
+        };
+        let code = self.const_code;
+        let d = self.err(code, span, msg);
+        if code == "E028" && what.starts_with("state") {
+            d.helps
+                .push("bounds must be constant — use a path constraint".into());
+        }
+    }
+
+    fn end_ex(&mut self, end: End, ctx: Ctx) -> Ex {
+        let v = if end == End::T0 { self.t0 } else { self.tf };
+        match v {
+            EndVal::Fixed(x) => Ex::constant(x),
+            EndVal::Static(i) if ctx == Ctx::Guess => {
+                Ex::constant(self.static_guess_values.get(i).copied().unwrap_or(0.0))
+            }
+            EndVal::Static(i) => Ex::input(Input::Static(i), self.statics[i].range()),
+        }
+    }
+
+    fn time_range(&self) -> Range {
+        let lo = match self.t0 {
+            EndVal::Fixed(v) => v,
+            EndVal::Static(i) => self.statics[i].lo,
+        };
+        let hi = match self.tf {
+            EndVal::Fixed(v) => v,
+            EndVal::Static(i) => self.statics[i].hi,
+        };
+        Range::new(lo, hi)
+    }
+
+    fn lower_name(&mut self, id: &Ident, ctx: Ctx, sc: &Scope) -> Option<L> {
+        if let Some(b) = sc.get(&id.name) {
+            return Some(match b {
+                Bind::Int(i) => L::lit(*i as f64),
+                Bind::Val(l) => l.clone(),
+            });
+        }
+        let Some(decl) = self.globals.get(&id.name).copied() else {
+            return match id.name.as_str() {
+                "pi" => Some(L::lit(std::f64::consts::PI)),
+                "e" => Some(L::lit(std::f64::consts::E)),
+                "inf" => Some(L::lit(f64::INFINITY)),
+                "t0" | "tf" => {
+                    let end = if id.name == "t0" { End::T0 } else { End::Tf };
+                    if ctx == Ctx::Const
+                        && matches!(
+                            if end == End::T0 { self.t0 } else { self.tf },
+                            EndVal::Static(_)
+                        )
+                    {
+                        self.too_variable(id.span, &format!("the free time '{}'", id.name));
+                        return None;
+                    }
+                    Some(L {
+                        ex: self.end_ex(end, ctx),
+                        unit: self.time_unit,
+                    })
+                }
+                _ => {
+                    if let Some(b) = builtins::lookup(&id.name) {
+                        self.err(
+                            "E020",
+                            id.span,
+                            format!(
+                                "'{}' is a built-in function; call it with arguments",
+                                id.name
+                            ),
+                        );
+                        let _ = b;
+                    } else {
+                        self.unknown_name(id, sc);
+                    }
+                    None
+                }
+            };
+        };
+        if self.impure(id, decl.kind, sc) {
+            return None;
+        }
+        match decl.kind {
+            DeclKind::Constant | DeclKind::Parameter => self.value_of(decl.index, id.span),
+            DeclKind::Table => {
+                self.err(
+                    "E022",
+                    id.span,
+                    format!(
+                        "'{}' is a table; select a cell with {}[row].column",
+                        id.name, id.name
+                    ),
+                );
+                None
+            }
+            DeclKind::Function => {
+                self.err(
+                    "E020",
+                    id.span,
+                    format!("'{}' is a function; call it with arguments", id.name),
+                );
+                None
+            }
+            DeclKind::State => {
+                let v = &self.states[decl.index];
+                let (range, unit) = (v.range(), v.unit);
+                match ctx {
+                    Ctx::Path => Some(L {
+                        ex: Ex::input(Input::State(decl.index), range),
+                        unit,
+                    }),
+                    Ctx::At(End::T0) => Some(L {
+                        ex: Ex::input(Input::State0(decl.index), range),
+                        unit,
+                    }),
+                    Ctx::At(End::Tf) => Some(L {
+                        ex: Ex::input(Input::StateF(decl.index), range),
+                        unit,
+                    }),
+                    Ctx::Endpoint => {
+                        let w = self.endpoint_what;
+                        let n = &id.name;
+                        self.err(
+                            "E027",
+                            id.span,
+                            format!("state '{n}' used in {w} without a time point; write {n}(tf), {n}(t0) or integral(...)"),
+                        );
+                        None
+                    }
+                    Ctx::Const => {
+                        self.too_variable(id.span, &format!("state '{}'", id.name));
+                        None
+                    }
+                    Ctx::Guess => {
+                        self.err(
+                            "E090",
+                            id.span,
+                            format!(
+                                "a guess may use t, constants and static variables, not state '{}'",
+                                id.name
+                            ),
+                        );
+                        None
+                    }
+                }
+            }
+            DeclKind::Control => {
+                let v = &self.controls[decl.index];
+                let (range, unit) = (v.range(), v.unit);
+                match ctx {
+                    Ctx::Path => Some(L {
+                        ex: Ex::input(Input::Control(decl.index), range),
+                        unit,
+                    }),
+                    Ctx::At(end) => {
+                        self.err(
+                            "E027",
+                            id.span,
+                            format!(
+                                "control '{}' has no value at {} in the Gauss transcription; add a state if you need it at the boundary",
+                                id.name,
+                                end.name()
+                            ),
+                        );
+                        None
+                    }
+                    Ctx::Endpoint => {
+                        let w = self.endpoint_what;
+                        self.err(
+                            "E027",
+                            id.span,
+                            format!("control '{}' used in {w}; controls have no value at t0 or tf in the Gauss transcription — use integral(...)", id.name),
+                        );
+                        None
+                    }
+                    Ctx::Const => {
+                        self.too_variable(id.span, &format!("control '{}'", id.name));
+                        None
+                    }
+                    Ctx::Guess => {
+                        self.err(
+                            "E090",
+                            id.span,
+                            format!("a guess may use t, constants and static variables, not control '{}'", id.name),
+                        );
+                        None
+                    }
+                }
+            }
+            DeclKind::Static => {
+                let v = &self.statics[decl.index];
+                let (range, unit) = (v.range(), v.unit);
+                match ctx {
+                    Ctx::Const => {
+                        self.too_variable(id.span, &format!("static variable '{}'", id.name));
+                        None
+                    }
+                    Ctx::Guess => Some(L {
+                        ex: Ex::constant(
+                            self.static_guess_values
+                                .get(decl.index)
+                                .copied()
+                                .unwrap_or(0.0),
+                        ),
+                        unit,
+                    }),
+                    _ => Some(L {
+                        ex: Ex::input(Input::Static(decl.index), range),
+                        unit,
+                    }),
+                }
+            }
+            DeclKind::TimeVar => match ctx {
+                Ctx::Path | Ctx::Guess => Some(L {
+                    ex: Ex::input(Input::Time, self.time_range()),
+                    unit: self.time_unit,
+                }),
+                Ctx::At(end) => Some(L {
+                    ex: self.end_ex(end, ctx),
+                    unit: self.time_unit,
+                }),
+                Ctx::Endpoint => {
+                    let w = self.endpoint_what;
+                    self.err(
+                        "E027",
+                        id.span,
+                        format!(
+                            "time '{}' used in {w} without a time point; write t0 or tf",
+                            id.name
+                        ),
+                    );
+                    None
+                }
+                Ctx::Const => {
+                    self.too_variable(id.span, &format!("the time '{}'", id.name));
+                    None
+                }
+            },
+            DeclKind::Definition => {
+                let fam = decl.index;
+                if self.defs[fam].arity > 0 {
+                    let a = self.defs[fam].arity;
+                    self.err(
+                        "E022",
+                        id.span,
+                        format!(
+                            "'{}' takes {a} index{}, 0 given",
+                            id.name,
+                            if a == 1 { "" } else { "es" }
+                        ),
+                    );
+                    return None;
+                }
+                self.lower_def(fam, vec![], id.span, ctx)
+            }
+        }
+    }
+
+    fn lower_def(&mut self, fam: usize, key: Vec<i64>, span: Span, ctx: Ctx) -> Option<L> {
+        let ctx = match ctx {
+            Ctx::Const => {
+                let name = self.def_names[fam].clone();
+                self.too_variable(span, &format!("definition '{name}'"));
+                return None;
+            }
+            Ctx::Endpoint => {
+                let name = self.def_names[fam].clone();
+                let w = self.endpoint_what;
+                self.err(
+                    "E027",
+                    span,
+                    format!("definition '{name}' used in {w} without a time point; write {name}(tf) or {name}(t0)"),
+                );
+                return None;
+            }
+            Ctx::Guess => {
+                let name = self.def_names[fam].clone();
+                self.err(
+                    "E090",
+                    span,
+                    format!("a guess may not use definition '{name}'"),
+                );
+                return None;
+            }
+            c => c,
+        };
+        if let Some(l) = self.def_cache.get(&(fam, key.clone(), ctx)) {
+            return Some(l.clone());
+        }
+        let name = self.def_names[fam].clone();
+        let Some(inst) = self.defs[fam].instances.get(&key).cloned() else {
+            let keys: Vec<String> = key.iter().map(|k| k.to_string()).collect();
+            self.err(
+                "E022",
+                span,
+                format!(
+                    "'{name}[{}]' is not defined (index out of range)",
+                    keys.join(", ")
+                ),
+            );
+            return None;
+        };
+        if self.def_visiting.contains(&(fam, key.clone())) {
+            let chain: Vec<String> = self
+                .def_visiting
+                .iter()
+                .map(|(f, _)| self.def_names[*f].clone())
+                .chain(std::iter::once(name.clone()))
+                .collect();
+            self.err(
+                "E006",
+                span,
+                format!("definitions depend on each other: {}", chain.join(" -> ")),
+            );
+            return None;
+        }
+        self.def_visiting.push((fam, key.clone()));
+        let mut sc = Scope::default();
+        for (n, v) in &inst.env {
+            sc.vars.push((n.clone(), Bind::Int(*v)));
+        }
+        let l = self.lower(&inst.entry.value, ctx, &sc);
+        self.def_visiting.pop();
+        let mut l = l?;
+        let declared = self.unit_of(inst.entry.unit.as_ref());
+        if let (Some(a), Some(b)) = (declared.known(), l.unit.known()) {
+            if a != b {
+                self.err(
+                    "E070",
+                    inst.entry.value.span,
+                    format!("definition '{name}' is declared in {a} but its value has unit {b}"),
+                );
+            }
+        }
+        if declared != U::Unknown {
+            l.unit = declared;
+        }
+        self.def_cache.insert((fam, key, ctx), l.clone());
+        Some(l)
+    }
+
+    fn lower_index(
+        &mut self,
+        base: &Expr,
+        idx: &[Expr],
+        span: Span,
+        ctx: Ctx,
+        sc: &Scope,
+    ) -> Option<L> {
+        let ExprKind::Name(id) = &base.kind else {
+            self.err(
+                "E022",
+                base.span,
+                "only a table or an indexed definition can be indexed",
+            );
+            return None;
+        };
+        match self.globals.get(&id.name).copied() {
+            Some(Decl {
+                kind: DeclKind::Definition,
+                index,
+                ..
+            }) => {
+                if self.impure(id, DeclKind::Definition, sc) {
+                    return None;
+                }
+                let arity = self.defs[index].arity;
+                if arity != idx.len() {
+                    self.err(
+                        "E022",
+                        span,
+                        format!(
+                            "'{}' takes {arity} index{}, {} given",
+                            id.name,
+                            if arity == 1 { "" } else { "es" },
+                            idx.len()
+                        ),
+                    );
+                    return None;
+                }
+                let mut key = Vec::new();
+                for i in idx {
+                    key.push(self.const_int(i, "an index", sc)?);
+                }
+                self.lower_def(index, key, span, ctx)
+            }
+            Some(Decl {
+                kind: DeclKind::Table,
+                ..
+            }) => {
+                self.err(
+                    "E022",
+                    span,
+                    format!(
+                        "'{}' is a row of a table; select a column with .name",
+                        self.snippet(span)
+                    ),
+                );
+                None
+            }
+            Some(d) => {
+                self.err(
+                    "E022",
+                    base.span,
+                    format!(
+                        "'{}' is {} {} and cannot be indexed",
+                        id.name,
+                        d.kind.article(),
+                        d.kind.noun()
+                    ),
+                );
+                None
+            }
+            None => {
+                self.unknown_name(id, sc);
+                None
+            }
+        }
+    }
+
+    fn lower_field(
+        &mut self,
+        base: &Expr,
+        col: &Ident,
+        span: Span,
+        ctx: Ctx,
+        sc: &Scope,
+    ) -> Option<L> {
+        let _ = ctx;
+        let ExprKind::Index(tb, idx) = &base.kind else {
+            self.err(
+                "E023",
+                span,
+                format!(
+                    "'.{}' selects a column of a table row, as in obs[k].{}",
+                    col.name, col.name
+                ),
+            );
+            return None;
+        };
+        let ExprKind::Name(tid) = &tb.kind else {
+            self.err("E022", tb.span, "only a table can be indexed here");
+            return None;
+        };
+        let t = match self.globals.get(&tid.name).copied() {
+            Some(Decl {
+                kind: DeclKind::Table,
+                index,
+                ..
+            }) => index,
+            Some(d) => {
+                self.err(
+                    "E022",
+                    tid.span,
+                    format!(
+                        "'{}' is {} {}, not a table",
+                        tid.name,
+                        d.kind.article(),
+                        d.kind.noun()
+                    ),
+                );
+                return None;
+            }
+            None => {
+                self.unknown_name(tid, sc);
+                return None;
+            }
+        };
+        if idx.len() != 1 {
+            self.err(
+                "E022",
+                base.span,
+                format!(
+                    "table '{}' takes 1 row index, {} given",
+                    tid.name,
+                    idx.len()
+                ),
+            );
+            return None;
+        }
+        let row = self.const_int(&idx[0], "a row index", sc)?;
+        let nrows = self.tables[t].cells.len();
+        if row < 1 || row as usize > nrows {
+            self.err(
+                "E022",
+                idx[0].span,
+                format!(
+                    "table '{}' has {nrows} rows; index {row} is out of range",
+                    tid.name
+                ),
+            );
+            return None;
+        }
+        let Some(c) = self.tables[t]
+            .columns
+            .iter()
+            .position(|(n, _)| *n == col.name)
+        else {
+            let cols: Vec<String> = self.tables[t].columns.iter().map(|c| c.0.clone()).collect();
+            let mut msg = format!(
+                "table '{}' has no column '{}'; columns are {}",
+                tid.name,
+                col.name,
+                cols.join(", ")
+            );
+            if let Some(s) = suggestions(&col.name, cols.iter().map(|s| s.as_str()), 1).first() {
+                msg.push_str(&format!(" (did you mean '{s}'?)"));
+            }
+            self.err("E023", col.span, msg);
+            return None;
+        };
+        if c >= self.tables[t].cells[row as usize - 1].len() {
+            return None;
+        }
+        self.cell_of(t, row as usize - 1, c, span)
+    }
+
+    fn arity_error(
+        &mut self,
+        name: &str,
+        want: usize,
+        got: usize,
+        span: Span,
+        hint: &str,
+        def_line: Option<usize>,
+    ) {
+        let mut msg = format!(
+            "{name} takes {want} argument{}{hint} but {got} {} given",
+            if want == 1 { "" } else { "s" },
+            if got == 1 { "was" } else { "were" }
+        );
+        if let Some(l) = def_line {
+            msg.push_str(&format!(" (definition at line {l})"));
+        }
+        self.err("E020", span, msg);
+    }
+
+    fn lower_call(
+        &mut self,
+        f: &Expr,
+        args: &[Expr],
+        span: Span,
+        ctx: Ctx,
+        sc: &Scope,
+    ) -> Option<L> {
+        // `cx[1](tf)`: a timed member of a definition family
+        if let ExprKind::Index(base, _) = &f.kind {
+            if let ExprKind::Name(id) = &base.kind {
+                if matches!(self.globals.get(&id.name), Some(d) if d.kind == DeclKind::Definition) {
+                    return self.time_point(f, args, span, ctx, sc);
+                }
+            }
+        }
+        let ExprKind::Name(id) = &f.kind else {
+            self.err(
+                "E021",
+                f.span,
+                format!("'{}' cannot be called", self.snippet(f.span)),
+            );
+            return None;
+        };
+        if let Some(b) = sc.get(&id.name) {
+            let what = if matches!(b, Bind::Int(_)) {
+                "a loop index"
+            } else {
+                "a local value"
+            };
+            self.err(
+                "E021",
+                id.span,
+                format!("'{}' is {what} and cannot be called", id.name),
+            );
+            return None;
+        }
+        if let Some(d) = self.globals.get(&id.name).copied() {
+            return match d.kind {
+                DeclKind::Function => self.inline(d.index, args, span, ctx, sc),
+                DeclKind::State | DeclKind::Control | DeclKind::Definition => {
+                    self.time_point(f, args, span, ctx, sc)
+                }
+                k => {
+                    self.err(
+                        "E021",
+                        id.span,
+                        format!(
+                            "'{}' is {} {} and cannot be called",
+                            id.name,
+                            k.article(),
+                            k.noun()
+                        ),
+                    );
+                    None
+                }
+            };
+        }
+        let Some(b) = builtins::lookup(&id.name) else {
+            let mut names: Vec<&str> = builtins::FUNCTIONS.iter().map(|b| b.name).collect();
+            let fnames: Vec<String> = self
+                .globals
+                .iter()
+                .filter(|(_, d)| d.kind == DeclKind::Function)
+                .map(|(n, _)| n.clone())
+                .collect();
+            names.extend(fnames.iter().map(|s| s.as_str()));
+            let best = suggestions(&id.name, names, 1);
+            let mut msg = format!("unknown function '{}'", id.name);
+            if let Some(s) = best.first() {
+                msg.push_str(&format!("; did you mean '{s}'?"));
+            }
+            self.err("E001", id.span, msg);
+            return None;
+        };
+        if b.is_constant() {
+            self.err(
+                "E021",
+                id.span,
+                format!("'{}' is a built-in constant and cannot be called", id.name),
+            );
+            return None;
+        }
+        if args.len() != b.arity {
+            self.arity_error(&id.name, b.arity, args.len(), span, b.signature, None);
+            return None;
+        }
+        self.builtin(b, id, args, span, ctx, sc)
+    }
+
+    fn builtin(
+        &mut self,
+        b: &Builtin,
+        id: &Ident,
+        args: &[Expr],
+        span: Span,
+        ctx: Ctx,
+        sc: &Scope,
+    ) -> Option<L> {
+        match b.name {
+            "der" => return self.lower_der(&args[0], span, ctx, sc),
+            "integral" => return self.lower_integral(&args[0], span, ctx, sc),
+            "linear" | "interp" if ctx != Ctx::Guess => {
+                self.err(
+                    "E092",
+                    id.span,
+                    format!("{}() is only allowed in guess {{ }}", b.name),
+                );
+                return None;
+            }
+            "linear" => {
+                let a = self.lower(&args[0], Ctx::Const, sc);
+                let c = self.lower(&args[1], Ctx::Const, sc);
+                let (a, c) = (a?, c?);
+                let tau = Ex::input(Input::Tau, Range::new(0.0, 1.0));
+                let ex = Ex::add(a.ex.clone(), Ex::mul(Ex::sub(c.ex, a.ex), tau));
+                return Some(L { ex, unit: a.unit });
+            }
+            "interp" => return self.lower_interp(args, span, sc),
+            _ => {}
+        }
+        let mut ls = Vec::new();
+        for a in args {
+            ls.push(self.lower(a, ctx, sc));
+        }
+        let ls: Vec<L> = ls.into_iter().collect::<Option<Vec<_>>>()?;
+        let dimless = |r: &mut Self, l: &L, s: Span| {
+            if let Some(d) = l.unit.known() {
+                if !d.is_none() {
+                    r.err(
+                        "E072",
+                        s,
+                        format!(
+                            "the argument of {}() must be dimensionless, found {d} (in '{}')",
+                            b.name,
+                            r.snippet(span)
+                        ),
+                    );
+                }
+            }
+        };
+        let nonsmooth = |r: &mut Self, l: &L| {
+            if l.ex.depends_on_inputs() {
+                let d = Diagnostic::warning(
+                    "W080",
+                    span,
+                    format!(
+                        "{}() of a decision-dependent expression is not twice differentiable",
+                        b.name
+                    ),
+                );
+                Some(d)
+            } else {
+                let _ = r;
+                None
+            }
+        };
+        let un = |f: UFn, l: &L| Ex::un(f, l.ex.clone());
+        let out = match b.name {
+            "sqrt" => {
+                let unit = match ls[0].unit {
+                    U::Known(d) => U::Known(d.pow(Ratio::new(1, 2))),
+                    u => u,
+                };
+                let r = ls[0].ex.range();
+                if ls[0].ex.depends_on_inputs() && r.lo <= 0.0 {
+                    self.warn(
+                        "W083",
+                        span,
+                        format!("'{}' is not differentiable where its argument is 0; the dual-number evaluator returns NaN there", self.snippet(span)),
+                    )
+                    .helps
+                    .push("use sqrt(z + eps^2) or keep z away from 0".into());
+                }
+                L {
+                    ex: un(UFn::Sqrt, &ls[0]),
+                    unit,
+                }
+            }
+            "exp" | "log" | "log10" | "sin" | "cos" | "tan" | "asin" | "acos" | "atan" | "sinh"
+            | "cosh" | "tanh" => {
+                dimless(self, &ls[0], args[0].span);
+                let f = match b.name {
+                    "exp" => UFn::Exp,
+                    "log" => UFn::Ln,
+                    "log10" => UFn::Log10,
+                    "sin" => UFn::Sin,
+                    "cos" => UFn::Cos,
+                    "tan" => UFn::Tan,
+                    "asin" => UFn::Asin,
+                    "acos" => UFn::Acos,
+                    "atan" => UFn::Atan,
+                    "sinh" => UFn::Sinh,
+                    "cosh" => UFn::Cosh,
+                    _ => UFn::Tanh,
+                };
+                if matches!(f, UFn::Ln | UFn::Log10)
+                    && ls[0].ex.depends_on_inputs()
+                    && ls[0].ex.range().lo <= 0.0
+                {
+                    self.warn(
+                        "W083",
+                        span,
+                        format!("'{}' is undefined where its argument is <= 0; the range of the argument over the bounds includes 0", self.snippet(span)),
+                    );
+                }
+                L {
+                    ex: un(f, &ls[0]),
+                    unit: U::Known(Dim::NONE),
+                }
+            }
+            "abs" => {
+                let ex = un(UFn::Abs, &ls[0]);
+                if let Some(d) = nonsmooth(self, &ls[0]) {
+                    let d = d
+                        .with_label("kink at 0")
+                        .with_help(format!("use smooth_abs({}, eps) with a small positive eps (e.g. a parameter eps = 1e-3)", self.snippet(args[0].span)));
+                    self.pending_abs.push((ex.clone(), d));
+                }
+                L {
+                    ex,
+                    unit: ls[0].unit,
+                }
+            }
+            "sign" => {
+                if let Some(d) = nonsmooth(self, &ls[0]) {
+                    self.lints
+                        .push(d.with_help("use smooth_step(x, eps)*2 - 1"));
+                }
+                L {
+                    ex: un(UFn::Sign, &ls[0]),
+                    unit: U::Known(Dim::NONE),
+                }
+            }
+            "min" | "max" => {
+                self.same_unit(
+                    "E070",
+                    &ls[0],
+                    &ls[1],
+                    args[0].span,
+                    args[1].span,
+                    "min/max arguments",
+                );
+                let dep = ls[0].ex.depends_on_inputs() || ls[1].ex.depends_on_inputs();
+                if dep {
+                    let d = Diagnostic::warning(
+                        "W080",
+                        span,
+                        format!(
+                            "{}() of a decision-dependent expression is not twice differentiable",
+                            b.name
+                        ),
+                    )
+                    .with_help(format!("use smooth_{}(a, b, eps)", b.name));
+                    self.lints.push(d);
+                }
+                let f = if b.name == "min" { BFn::Min } else { BFn::Max };
+                L {
+                    ex: Ex::bin(f, ls[0].ex.clone(), ls[1].ex.clone()),
+                    unit: join_units(ls[0].unit, ls[1].unit),
+                }
+            }
+            "pow" => {
+                return self.power(
+                    ls[0].clone(),
+                    ls[1].clone(),
+                    args[0].span,
+                    args[1].span,
+                    span,
+                )
+            }
+            "hypot" | "atan2" => {
+                self.same_unit(
+                    "E070",
+                    &ls[0],
+                    &ls[1],
+                    args[0].span,
+                    args[1].span,
+                    &format!("{}() arguments", b.name),
+                );
+                let f = if b.name == "hypot" {
+                    BFn::Hypot
+                } else {
+                    BFn::Atan2
+                };
+                let unit = if b.name == "hypot" {
+                    join_units(ls[0].unit, ls[1].unit)
+                } else {
+                    U::Known(Dim::NONE)
+                };
+                L {
+                    ex: Ex::bin(f, ls[0].ex.clone(), ls[1].ex.clone()),
+                    unit,
+                }
+            }
+            "smooth_abs" | "smooth_max" | "smooth_min" | "smooth_step" => {
+                let k = ls.len() - 1;
+                let eps = &ls[k];
+                match eps.ex.as_const() {
+                    Some(v) if v > 0.0 => {}
+                    Some(v) => {
+                        self.err(
+                            "E084",
+                            args[k].span,
+                            format!(
+                                "{} needs eps > 0; '{}' = {}",
+                                b.name,
+                                self.snippet(args[k].span),
+                                fmt_num(v)
+                            ),
+                        );
+                        return None;
+                    }
+                    None => {
+                        self.err(
+                            "E084",
+                            args[k].span,
+                            format!("the eps of {} must be a positive constant", b.name),
+                        );
+                        return None;
+                    }
+                }
+                let sabs =
+                    |x: Ex, eps: Ex| Ex::un(UFn::Sqrt, Ex::add(Ex::powi(x, 2), Ex::powi(eps, 2)));
+                match b.name {
+                    "smooth_abs" => {
+                        self.same_unit(
+                            "E070",
+                            &ls[0],
+                            eps,
+                            args[0].span,
+                            args[1].span,
+                            "smooth_abs arguments",
+                        );
+                        L {
+                            ex: sabs(ls[0].ex.clone(), eps.ex.clone()),
+                            unit: ls[0].unit,
+                        }
+                    }
+                    "smooth_step" => {
+                        self.same_unit(
+                            "E070",
+                            &ls[0],
+                            eps,
+                            args[0].span,
+                            args[1].span,
+                            "smooth_step arguments",
+                        );
+                        let x = Ex::div(ls[0].ex.clone(), eps.ex.clone());
+                        L {
+                            ex: Ex::mul(
+                                Ex::constant(0.5),
+                                Ex::add(Ex::constant(1.0), Ex::un(UFn::Tanh, x)),
+                            ),
+                            unit: U::Known(Dim::NONE),
+                        }
+                    }
+                    _ => {
+                        self.same_unit(
+                            "E070",
+                            &ls[0],
+                            &ls[1],
+                            args[0].span,
+                            args[1].span,
+                            &format!("{} arguments", b.name),
+                        );
+                        let (a, c) = (ls[0].ex.clone(), ls[1].ex.clone());
+                        let s = sabs(Ex::sub(a.clone(), c.clone()), eps.ex.clone());
+                        let sum = Ex::add(a, c);
+                        let core = if b.name == "smooth_max" {
+                            Ex::add(sum, s)
+                        } else {
+                            Ex::sub(sum, s)
+                        };
+                        L {
+                            ex: Ex::mul(Ex::constant(0.5), core),
+                            unit: join_units(ls[0].unit, ls[1].unit),
+                        }
+                    }
+                }
+            }
+            other => {
+                self.err("E021", id.span, format!("'{other}' cannot be used here"));
+                return None;
+            }
+        };
+        let inputs: Vec<&Ex> = ls.iter().map(|l| &l.ex).collect();
+        let what = match b.name {
+            "sqrt" => format!(
+                "sqrt of a negative number ({})",
+                inputs[0].as_const().map(fmt_num).unwrap_or_default()
+            ),
+            "log" | "log10" => format!(
+                "log of a non-positive number ({})",
+                inputs[0].as_const().map(fmt_num).unwrap_or_default()
+            ),
+            _ => "domain error".to_string(),
+        };
+        self.check_domain(&out.ex, &inputs, span, &what);
+        Some(out)
+    }
+
+    fn lower_interp(&mut self, args: &[Expr], span: Span, sc: &Scope) -> Option<L> {
+        let arr = |r: &mut Self, e: &Expr, what: &str| -> Option<(Vec<f64>, U)> {
+            let ExprKind::Array(items) = &e.kind else {
+                r.err(
+                    "E092",
+                    e.span,
+                    format!("interp {what} must be an array such as [0, 0.5, 1]"),
+                );
+                return None;
+            };
+            let mut v = Vec::new();
+            let mut unit = U::Literal;
+            for it in items {
+                let (x, u) = r.lower_const_in(it, &format!("an interp {what}"), sc)?;
+                unit = join_units(unit, u);
+                v.push(x);
+            }
+            Some((v, unit))
+        };
+        let k = arr(self, &args[0], "knots");
+        let v = arr(self, &args[1], "values");
+        let ((knots, _), (values, unit)) = (k?, v?);
+        if knots.len() != values.len() || knots.is_empty() {
+            self.err(
+                "E092",
+                span,
+                format!(
+                    "interp has {} knots but {} values",
+                    knots.len(),
+                    values.len()
+                ),
+            );
+            return None;
+        }
+        let increasing = knots.windows(2).all(|w| w[0] < w[1]);
+        if !increasing || knots[0] != 0.0 || knots[knots.len() - 1] != 1.0 {
+            let shown: Vec<String> = knots.iter().map(|k| fmt_num(*k)).collect();
+            self.err(
+                "E092",
+                args[0].span,
+                format!(
+                    "interp knots must increase from 0 to 1, found [{}]",
+                    shown.join(", ")
+                ),
+            );
+            return None;
+        }
+        let tau = Ex::input(Input::Tau, Range::new(0.0, 1.0));
+        Some(L {
+            ex: Ex::interp(knots, values, tau),
+            unit,
+        })
+    }
+
+    fn lower_der(&mut self, arg: &Expr, span: Span, ctx: Ctx, sc: &Scope) -> Option<L> {
+        let ExprKind::Name(id) = &arg.kind else {
+            self.err("E013", arg.span, "der() takes the name of a state");
+            return None;
+        };
+        let state = match self.globals.get(&id.name).copied() {
+            Some(Decl {
+                kind: DeclKind::State,
+                index,
+                ..
+            }) => index,
+            Some(Decl {
+                kind: DeclKind::Control,
+                ..
+            }) => {
+                self.err("E012", id.span, format!("der() applied to control '{}'; only states have derivatives", id.name))
+                    .helps
+                    .push(format!("to model actuator dynamics, move '{}' to states {{ }} and add a control for its command", id.name));
+                return None;
+            }
+            Some(d) => {
+                let extra = if d.kind == DeclKind::Static {
+                    "; its derivative is zero by definition"
+                } else {
+                    ""
+                };
+                self.err(
+                    "E013",
+                    id.span,
+                    format!(
+                        "der() applied to '{}', {} {}{extra}",
+                        id.name,
+                        d.kind.article(),
+                        d.kind.noun()
+                    ),
+                );
+                return None;
+            }
+            None => {
+                self.unknown_name(id, sc);
+                return None;
+            }
+        };
+        if let Some(cur) = self.in_dynamics {
+            let cur_name = self.states[cur].name.clone();
+            self.err(
+                "E014",
+                span,
+                format!("der({}) may not appear on the right-hand side of der({cur_name}); implicit ODEs are not supported in v1", id.name),
+            );
+            return None;
+        }
+        if ctx != Ctx::Path {
+            self.err(
+                "E028",
+                span,
+                "der() is only available in time-varying contexts (path, define, integral)",
+            );
+            return None;
+        }
+        self.dyn_rhs.get(state).cloned().flatten()
+    }
+
+    fn lower_integral(&mut self, arg: &Expr, span: Span, ctx: Ctx, sc: &Scope) -> Option<L> {
+        if ctx != Ctx::Endpoint || self.in_integral {
+            let msg = if self.in_integral {
+                "integral() may not be nested"
+            } else {
+                "integral() is only allowed in the objective and in boundary { }"
+            };
+            self.err("E025", span, msg);
+            return None;
+        }
+        self.in_integral = true;
+        let l = self.lower(arg, Ctx::Path, sc);
+        self.in_integral = false;
+        let l = l?;
+        let j = self.integrands.len();
+        self.integrands.push(l.ex);
+        self.integral_names.push(self.snippet(span));
+        let unit = match (l.unit, self.time_unit) {
+            (U::Known(a), U::Known(t)) => U::Known(a.mul(t)),
+            (U::Literal, U::Known(t)) => U::Known(t),
+            _ => U::Unknown,
+        };
+        Some(L {
+            ex: Ex::input(Input::Integral(j), Range::ALL),
+            unit,
+        })
+    }
+
+    fn time_point(
+        &mut self,
+        f: &Expr,
+        args: &[Expr],
+        span: Span,
+        ctx: Ctx,
+        sc: &Scope,
+    ) -> Option<L> {
+        let target = self.snippet(f.span);
+        if args.len() != 1 {
+            self.err(
+                "E026",
+                span,
+                format!(
+                    "'{}': a time point takes one argument, t0 or tf",
+                    self.snippet(span)
+                ),
+            );
+            return None;
+        }
+        let end = match &args[0].kind {
+            ExprKind::Name(n) if n.name == "t0" => Some(End::T0),
+            ExprKind::Name(n) if n.name == "tf" => Some(End::Tf),
+            ExprKind::Name(n) => match self.globals.get(&n.name) {
+                Some(Decl {
+                    kind: DeclKind::Static,
+                    index,
+                    ..
+                }) => {
+                    let i = *index;
+                    if matches!(self.t0, EndVal::Static(s) if s == i) {
+                        Some(End::T0)
+                    } else if matches!(self.tf, EndVal::Static(s) if s == i) {
+                        Some(End::Tf)
+                    } else {
+                        None
+                    }
+                }
+                _ => None,
+            },
+            _ => None,
+        };
+        let Some(end) = end else {
+            self.err(
+                "E026",
+                args[0].span,
+                format!(
+                    "'{}': the time argument must be t0 or tf",
+                    self.snippet(span)
+                ),
+            );
+            return None;
+        };
+        match ctx {
+            Ctx::Endpoint | Ctx::At(_) => {}
+            Ctx::Const => {
+                self.too_variable(span, &format!("'{}'", self.snippet(span)));
+                return None;
+            }
+            _ => {
+                self.err(
+                    "E026",
+                    span,
+                    format!("'{}': time points are only allowed in the objective, initial, final and boundary", self.snippet(span)),
+                );
+                return None;
+            }
+        }
+        let _ = target;
+        self.lower(f, Ctx::At(end), sc)
+    }
+
+    fn inline(&mut self, fi: usize, args: &[Expr], span: Span, ctx: Ctx, sc: &Scope) -> Option<L> {
+        let f = self.functions[fi];
+        if args.len() != f.params.len() {
+            let line = self.line(f.span);
+            self.arity_error(
+                &f.name.name,
+                f.params.len(),
+                args.len(),
+                span,
+                "",
+                Some(line),
+            );
+            return None;
+        }
+        if self.fn_stack.contains(&f.name.name) {
+            let via: Vec<String> = self
+                .fn_stack
+                .iter()
+                .skip_while(|n| **n != f.name.name)
+                .skip(1)
+                .map(|n| format!("'{n}'"))
+                .collect();
+            let via = if via.is_empty() {
+                String::new()
+            } else {
+                format!(" (via {})", via.join(", "))
+            };
+            self.err(
+                "E030",
+                span,
+                format!(
+                    "function '{}' calls itself{via}; functions are inlined and may not recurse",
+                    f.name.name
+                ),
+            );
+            return None;
+        }
+        let mut vals = Vec::new();
+        for a in args {
+            vals.push(self.lower(a, ctx, sc));
+        }
+        let vals: Vec<L> = vals.into_iter().collect::<Option<Vec<_>>>()?;
+        let mut inner = Scope {
+            vars: Vec::new(),
+            func: Some(f.name.name.clone()),
+        };
+        for (p, v) in f.params.iter().zip(vals) {
+            inner.vars.push((p.name.clone(), Bind::Val(v)));
+        }
+        self.fn_stack.push(f.name.name.clone());
+        let mut ok = true;
+        for l in &f.lets {
+            match self.lower(&l.value, ctx, &inner) {
+                Some(v) => inner.vars.push((l.name.name.clone(), Bind::Val(v))),
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        let out = if ok {
+            self.lower(&f.body, ctx, &inner)
+        } else {
+            None
+        };
+        self.fn_stack.pop();
+        out
+    }
+
+    // ------------------------------------------------------------ for loops
+
+    fn expand_iters(&mut self, iters: &[ast::Iter], sc: &Scope) -> Option<Vec<Vec<(String, i64)>>> {
+        let mut combos: Vec<Vec<(String, i64)>> = vec![vec![]];
+        for it in iters {
+            if self.globals.contains_key(&it.var.name) || builtins::lookup(&it.var.name).is_some() {
+                self.err(
+                    "E004",
+                    it.var.span,
+                    format!(
+                        "the loop index '{}' shadows a declared name; choose another",
+                        it.var.name
+                    ),
+                );
+                return None;
+            }
+            let mut next = Vec::new();
+            for combo in &combos {
+                let mut s = sc.clone();
+                for (n, v) in combo {
+                    s.vars.push((n.clone(), Bind::Int(*v)));
+                }
+                let values: Vec<i64> = match &it.domain {
+                    IterDomain::Range(a, b) => {
+                        let lo = self.const_int(a, "a range end", &s)?;
+                        let hi = self.const_int(b, "a range end", &s)?;
+                        if hi - lo > 100_000 {
+                            self.err(
+                                "E022",
+                                it.span,
+                                "a for range may have at most 100000 values",
+                            );
+                            return None;
+                        }
+                        (lo..=hi).collect()
+                    }
+                    IterDomain::Table(t) => {
+                        match self.globals.get(&t.name).copied() {
+                            Some(Decl {
+                                kind: DeclKind::Table,
+                                index,
+                                ..
+                            }) => (1..=self.tables[index].cells.len() as i64).collect(),
+                            Some(d) => {
+                                self.err(
+                                "E022",
+                                t.span,
+                                format!("a for loop runs over a table or a range a..b; '{}' is {} {}", t.name, d.kind.article(), d.kind.noun()),
+                            );
+                                return None;
+                            }
+                            None => {
+                                self.unknown_name(t, &s);
+                                return None;
+                            }
+                        }
+                    }
+                };
+                for v in values {
+                    let mut c = combo.clone();
+                    c.push((it.var.name.clone(), v));
+                    next.push(c);
+                }
+            }
+            combos = next;
+            if combos.len() > 1_000_000 {
+                self.err(
+                    "E022",
+                    it.span,
+                    "a for loop may expand to at most 1000000 items",
+                );
+                return None;
+            }
+        }
+        Some(combos)
+    }
+
+    fn instantiate_defs(&mut self, items: &'a [DefItem], env: &[(String, i64)]) {
+        for it in items {
+            match it {
+                DefItem::For(iters, inner, _) => {
+                    let mut sc = Scope::default();
+                    for (n, v) in env {
+                        sc.vars.push((n.clone(), Bind::Int(*v)));
+                    }
+                    let Some(combos) = self.expand_iters(iters, &sc) else {
+                        continue;
+                    };
+                    for c in combos {
+                        let mut e = env.to_vec();
+                        e.extend(c);
+                        self.instantiate_defs(inner, &e);
+                    }
+                }
+                DefItem::Entry(entry) => {
+                    let Some(Decl {
+                        kind: DeclKind::Definition,
+                        index,
+                        ..
+                    }) = self.globals.get(&entry.name.name).copied()
+                    else {
+                        continue;
+                    };
+                    let mut key = Vec::new();
+                    let mut ok = true;
+                    for ix in &entry.indices {
+                        match env.iter().rev().find(|(n, _)| *n == ix.name) {
+                            Some((_, v)) => key.push(*v),
+                            None => {
+                                self.err(
+                                    "E004",
+                                    ix.span,
+                                    format!(
+                                        "the index '{}' of '{}' is not a for index around it",
+                                        ix.name, entry.name.name
+                                    ),
+                                );
+                                ok = false;
+                            }
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    if self.defs[index].instances.contains_key(&key) {
+                        let line = self.line(self.defs[index].span);
+                        self.err(
+                            "E002",
+                            entry.name.span,
+                            format!(
+                                "'{}' is defined twice for the same index (first at line {line})",
+                                entry.name.name
+                            ),
+                        );
+                        continue;
+                    }
+                    self.defs[index].instances.insert(
+                        key,
+                        DefInstance {
+                            entry,
+                            env: env.to_vec(),
+                        },
+                    );
+                }
+            }
+        }
+    }
+
+    // ------------------------------------------------------------ constraints
+
+    /// Lowers `a rel b [rel c]` into `lo <= g <= hi`.
+    fn constraint(&mut self, c: &Constraint, ctx: Ctx, sc: &Scope) -> Option<(Ex, f64, f64)> {
+        let la = self.lower(&c.first, ctx, sc);
+        let lb = self.lower(&c.second, ctx, sc);
+        match &c.rest {
+            None => {
+                let (la, lb) = (la?, lb?);
+                self.same_unit("E070", &la, &lb, c.first.span, c.second.span, "compare");
+                let (rel, _) = c.rel1;
+                let (g, lo, hi) = match (la.ex.as_const(), lb.ex.as_const()) {
+                    (_, Some(v)) => match rel {
+                        Rel::Eq => (la.ex, v, v),
+                        Rel::Le => (la.ex, f64::NEG_INFINITY, v),
+                        Rel::Ge => (la.ex, v, f64::INFINITY),
+                    },
+                    (Some(v), None) => match rel {
+                        Rel::Eq => (lb.ex, v, v),
+                        Rel::Le => (lb.ex, v, f64::INFINITY),
+                        Rel::Ge => (lb.ex, f64::NEG_INFINITY, v),
+                    },
+                    (None, None) => {
+                        let g = Ex::sub(la.ex, lb.ex);
+                        match rel {
+                            Rel::Eq => (g, 0.0, 0.0),
+                            Rel::Le => (g, f64::NEG_INFINITY, 0.0),
+                            Rel::Ge => (g, 0.0, f64::INFINITY),
+                        }
+                    }
+                };
+                Some((g, lo, hi))
+            }
+            Some(((rel2, s2), third)) => {
+                let lc = self.lower(third, ctx, sc);
+                let (la, lb, lc) = (la?, lb?, lc?);
+                let (rel1, s1) = c.rel1;
+                if rel1 != *rel2 || rel1 == Rel::Eq {
+                    let show = |r: Rel| match r {
+                        Rel::Le => "<=",
+                        Rel::Ge => ">=",
+                        Rel::Eq => "=",
+                    };
+                    self.err(
+                        "E044",
+                        s1.to(*s2),
+                        format!(
+                            "'a {} g {} b' mixes directions; write 'a <= g <= b'",
+                            show(rel1),
+                            show(*rel2)
+                        ),
+                    );
+                    return None;
+                }
+                let (Some(x), Some(z)) = (la.ex.as_const(), lc.ex.as_const()) else {
+                    let bad = if la.ex.as_const().is_none() {
+                        c.first.span
+                    } else {
+                        third.span
+                    };
+                    self.err(
+                        "E044",
+                        bad,
+                        "the outer terms of a range 'lo <= g <= hi' must be constant",
+                    );
+                    return None;
+                };
+                self.same_unit("E070", &la, &lb, c.first.span, c.second.span, "compare");
+                self.same_unit("E070", &lb, &lc, c.second.span, third.span, "compare");
+                let (lo, hi) = if rel1 == Rel::Le { (x, z) } else { (z, x) };
+                if lo > hi {
+                    self.err(
+                        "E040",
+                        c.span,
+                        format!("the range [{}, {}] is empty", fmt_num(lo), fmt_num(hi)),
+                    );
+                }
+                Some((lb.ex, lo, hi))
+            }
+        }
+    }
+
+    fn label_name(
+        &mut self,
+        c: &Constraint,
+        sc: &Scope,
+        block: &str,
+        counter: &mut usize,
+    ) -> Option<String> {
+        *counter += 1;
+        match &c.label {
+            None => Some(format!("{block}#{counter}")),
+            Some(l) if l.indices.is_empty() => Some(l.name.name.clone()),
+            Some(l) => {
+                let mut parts = Vec::new();
+                for i in &l.indices {
+                    parts.push(self.const_int(i, "a label index", sc)?.to_string());
+                }
+                Some(format!("{}[{}]", l.name.name, parts.join(",")))
+            }
+        }
+    }
+
+    fn walk_constraints(
+        &mut self,
+        items: &'a [ConItem],
+        sc: &Scope,
+        out: &mut Vec<(&'a Constraint, Scope)>,
+    ) {
+        for it in items {
+            match it {
+                ConItem::For(iters, inner, _) => {
+                    for i in iters {
+                        self.for_indices.push((i.var.name.clone(), i.var.span));
+                    }
+                    let Some(combos) = self.expand_iters(iters, sc) else {
+                        continue;
+                    };
+                    for combo in combos {
+                        let mut s = sc.clone();
+                        for (n, v) in combo {
+                            s = s.with(&n, Bind::Int(v));
+                        }
+                        self.walk_constraints(inner, &s, out);
+                    }
+                }
+                ConItem::Constraint(c) => out.push((c, sc.clone())),
+            }
+        }
+    }
+
+    // ------------------------------------------------------------ driver
+
+    fn run(&mut self, file: &'a ast::File, overrides: &[(String, f64)]) -> Option<Resolved> {
+        self.collect(file);
+
+        // --set overrides name parameters
+        for (name, _) in overrides {
+            match self.globals.get(name) {
+                Some(Decl {
+                    kind: DeclKind::Parameter,
+                    ..
+                }) => {}
+                Some(d) => {
+                    let msg = if d.kind == DeclKind::Constant {
+                        format!("cannot override '{name}': it is a constant; move it to parameters {{ }} to make it overridable")
+                    } else {
+                        format!(
+                            "cannot override '{name}': it is {} {}, not a parameter",
+                            d.kind.article(),
+                            d.kind.noun()
+                        )
+                    };
+                    let span = d.span;
+                    self.err("E097", span, msg);
+                }
+                None => {
+                    let params: Vec<String> = self
+                        .globals
+                        .iter()
+                        .filter(|(_, d)| d.kind == DeclKind::Parameter)
+                        .map(|(n, _)| n.clone())
+                        .collect();
+                    let mut msg =
+                        format!("cannot override '{name}': there is no parameter of that name");
+                    if let Some(s) = suggestions(name, params.iter().map(|s| s.as_str()), 1).first()
+                    {
+                        msg.push_str(&format!("; did you mean '{s}'?"));
+                    }
+                    self.err("E097", Span::new(0, 0), msg);
+                }
+            }
+        }
+
+        // all constants and parameters, in declaration order
+        for i in 0..self.values.len() {
+            let span = self.values[i].decl.name.span;
+            self.value_of(i, span);
+        }
+        for t in 0..self.tables.len() {
+            for r in 0..self.tables[t].cells.len() {
+                for c in 0..self.tables[t].cells[r].len() {
+                    let span = self.tables[t].ast.rows[r].span;
+                    self.cell_of(t, r, c, span);
+                }
+            }
+        }
+
+        // bounds and scales of the variables
+        let mut header = None;
+        let mut time_decls = Vec::new();
+        let mut objectives = Vec::new();
+        let mut var_decls: Vec<(&'a VarDecl, DeclKind)> = Vec::new();
+        if let Some(h) = &file.header {
+            header = Some(h);
+        }
+        for (item, span) in &file.items {
+            match item {
+                Item::Time(t) => time_decls.push((t, *span)),
+                Item::Objective(o) => objectives.push(o),
+                Item::Variables(v) => var_decls.extend(v.iter().map(|d| (d, DeclKind::Static))),
+                Item::States(v) => var_decls.extend(v.iter().map(|d| (d, DeclKind::State))),
+                Item::Controls(v) => var_decls.extend(v.iter().map(|d| (d, DeclKind::Control))),
+                _ => {}
+            }
+        }
+        for (d, kind) in &var_decls {
+            self.var_bounds(d, *kind);
+        }
+
+        // time
+        if time_decls.is_empty() {
+            self.err(
+                "E005",
+                Span::new(0, 0),
+                "no time declaration: add e.g. 'time t in [0, tf];'",
+            );
+        }
+        if time_decls.len() > 1 {
+            let lines: Vec<String> = time_decls
+                .iter()
+                .map(|(_, s)| self.line(*s).to_string())
+                .collect();
+            let span = time_decls[1].1;
+            self.err(
+                "E005",
+                span,
+                format!(
+                    "two time declarations (lines {}); a problem has exactly one",
+                    lines.join(", ")
+                ),
+            );
+        }
+        if let Some((t, _)) = time_decls.first() {
+            self.time_decl(t);
+        }
+
+        // definitions
+        for (item, _) in &file.items {
+            if let Item::Define(items) = item {
+                self.instantiate_defs(items, &[]);
+            }
+        }
+
+        // dynamics
+        let nx = self.states.len();
+        self.dyn_rhs = vec![None; nx];
+        let mut dyn_eqs: Vec<Option<&'a DynEq>> = vec![None; nx];
+        for (item, _) in &file.items {
+            if let Item::Dynamics(eqs) = item {
+                for eq in eqs {
+                    self.dynamics_eq(eq, &mut dyn_eqs);
+                }
+            }
+        }
+        for i in 0..nx {
+            if dyn_eqs[i].is_none() {
+                let n = self.states[i].name.clone();
+                let span = self.states[i].span;
+                self.err(
+                    "E010",
+                    span,
+                    format!("state '{n}' has no equation in dynamics {{ }}"),
+                )
+                .helps
+                .push(format!("every state needs exactly one 'der({n}) = ...;'"));
+            }
+        }
+
+        // path constraints
+        let mut path = Vec::new();
+        let mut path_info: Vec<ConstraintInfo> = Vec::new();
+        let mut boundary = Vec::new();
+        let mut boundary_info: Vec<ConstraintInfo> = Vec::new();
+        let mut initial_fixed: Vec<Option<(f64, Span)>> = vec![None; nx];
+        let mut final_fixed: Vec<Option<(f64, Span)>> = vec![None; nx];
+        let mut labels: HashMap<String, Span> = HashMap::new();
+        let mut counters: HashMap<&'static str, usize> = HashMap::new();
+        for (item, _) in &file.items {
+            let (block, ctx, items) = match item {
+                Item::Path(v) => ("path", Ctx::Path, v),
+                Item::Initial(v) => ("initial", Ctx::At(End::T0), v),
+                Item::Final(v) => ("final", Ctx::At(End::Tf), v),
+                Item::Boundary(v) => ("boundary", Ctx::Endpoint, v),
+                _ => continue,
+            };
+            self.endpoint_what = "boundary { }";
+            let mut list = Vec::new();
+            self.walk_constraints(items, &Scope::default(), &mut list);
+            for (c, sc) in list {
+                let counter = counters.entry(block).or_insert(0);
+                let Some(name) = self.label_name(c, &sc, block, counter) else {
+                    continue;
+                };
+                if c.label.is_some() {
+                    if let Some(prev) = labels.get(&name).copied() {
+                        let line = self.line(prev);
+                        self.err(
+                            "E002",
+                            c.label.as_ref().unwrap().span,
+                            format!("constraint '{name}' is already declared (line {line})"),
+                        );
+                        continue;
+                    }
+                    labels.insert(name.clone(), c.label.as_ref().unwrap().span);
+                }
+                // a simple `x = value` at an end fixes that state
+                if let (Ctx::At(end), None, (Rel::Eq, _)) = (ctx, &c.rest, c.rel1) {
+                    if let Some(done) =
+                        self.simple_fix(c, &sc, end, &mut initial_fixed, &mut final_fixed)
+                    {
+                        if done {
+                            continue;
+                        }
+                    }
+                }
+                let Some((g, lo, hi)) = self.constraint(c, ctx, &sc) else {
+                    continue;
+                };
+                if !g.depends_on_inputs() {
+                    let v = g.as_const().unwrap_or(f64::NAN);
+                    let holds = lo <= v && v <= hi;
+                    let d = Diagnostic::warning(
+                        "W045",
+                        c.span,
+                        format!(
+                            "constraint '{name}' does not depend on any decision variable; it is always {} ({} in [{}, {}])",
+                            if holds { "true" } else { "false" },
+                            fmt_num(v),
+                            fmt_num(lo),
+                            fmt_num(hi)
+                        ),
+                    );
+                    self.lints.push(d);
+                    if holds {
+                        continue;
+                    }
+                }
+                if ctx == Ctx::Path {
+                    path.push(g);
+                    path_info.push(ConstraintInfo::new(name, lo, hi));
+                } else {
+                    boundary.push(g);
+                    boundary_info.push(ConstraintInfo::new(name, lo, hi));
+                }
+            }
+        }
+
+        // objective
+        let mut objective = None;
+        let mut sense = CoreSense::Minimize;
+        let mut objective_text = String::new();
+        if objectives.is_empty() {
+            self.err(
+                "E005",
+                Span::new(0, 0),
+                "no objective: add 'minimize ...;' or 'maximize ...;'",
+            );
+        }
+        if objectives.len() > 1 {
+            let lines: Vec<String> = objectives
+                .iter()
+                .map(|o| self.line(o.span).to_string())
+                .collect();
+            let span = objectives[1].span;
+            self.err(
+                "E005",
+                span,
+                format!(
+                    "two objectives (lines {}); a problem has exactly one",
+                    lines.join(", ")
+                ),
+            );
+        }
+        if let Some(o) = objectives.first() {
+            self.endpoint_what = "the objective";
+            if let Some(l) = self.lower(&o.expr, Ctx::Endpoint, &Scope::default()) {
+                objective_text = self.snippet(o.expr.span);
+                objective = Some(match o.sense {
+                    Sense::Minimize => l.ex,
+                    Sense::Maximize => {
+                        sense = CoreSense::Maximize;
+                        Ex::un(UFn::Neg, l.ex)
+                    }
+                });
+            }
+        }
+
+        // guesses, seed, solver options
+        let (static_guess, state_guess, control_guess) = self.guesses(file);
+        let seed = self.seed(file, &initial_fixed, &final_fixed);
+        let solver_options = self.solver_options(file);
+
+        // W046: a fixed end that violates a state-only path constraint
+        for (end, fixed) in [("initial", &initial_fixed), ("final", &final_fixed)] {
+            for (g, info) in path.iter().zip(&path_info) {
+                let v = eval_states(g, &|i| fixed.get(i).copied().flatten().map(|(v, _)| v));
+                if let Some(v) = v {
+                    if v < info.lower - 1e-9 || v > info.upper + 1e-9 {
+                        let span = fixed
+                            .iter()
+                            .flatten()
+                            .next()
+                            .map(|(_, s)| *s)
+                            .unwrap_or_default();
+                        self.warn(
+                            "W046",
+                            span,
+                            format!(
+                                "{end} state violates path constraint {} (value {v:.3}); path constraints are not enforced at t0 or tf in the Gauss method",
+                                info.name
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+
+        let objective = objective?;
+        if self.diags.iter().any(|d| d.is_error()) {
+            return None;
+        }
+        let to_info = |v: &VarData| VariableInfo {
+            name: v.name.clone(),
+            unit: v.unit_text.clone(),
+            lower: v.lo,
+            upper: v.hi,
+            scale: v.scale,
+            description: v.description.clone(),
+        };
+        let te = |e: EndVal| match e {
+            EndVal::Fixed(v) => TimeEnd::Fixed(v),
+            EndVal::Static(i) => TimeEnd::Static(i),
+        };
+        let info = ProblemInfo {
+            name: header
+                .map(|h| h.name.name.clone())
+                .unwrap_or_else(|| "problem".into()),
+            description: header.and_then(|h| h.description.clone()),
+            time: TimeInfo {
+                name: self.time_name.clone(),
+                unit: self.time_unit_text.clone(),
+                start: te(self.t0),
+                end: te(self.tf),
+            },
+            states: self.states.iter().map(to_info).collect(),
+            controls: self.controls.iter().map(to_info).collect(),
+            statics: self.statics.iter().map(to_info).collect(),
+            path: path_info,
+            boundary: boundary_info,
+            integrals: self.integral_names.clone(),
+            sense,
+            objective: objective_text,
+            initial_fixed: initial_fixed.iter().map(|f| f.map(|(v, _)| v)).collect(),
+            final_fixed: final_fixed.iter().map(|f| f.map(|(v, _)| v)).collect(),
+            seed,
+            solver_options,
+        };
+        Some(Resolved {
+            info,
+            dynamics: self
+                .dyn_rhs
+                .iter()
+                .map(|l| {
+                    l.as_ref()
+                        .map(|l| l.ex.clone())
+                        .unwrap_or_else(|| Ex::constant(0.0))
+                })
+                .collect(),
+            path,
+            integrands: std::mem::take(&mut self.integrands),
+            objective,
+            boundary,
+            static_guess,
+            state_guess,
+            control_guess,
+        })
+    }
+
+    fn var_bounds(&mut self, d: &'a VarDecl, kind: DeclKind) {
+        let Some(Decl { index, kind: k, .. }) = self.globals.get(&d.name.name).copied() else {
+            return;
+        };
+        if k != kind {
+            return;
+        }
+        let what = format!("bound of '{}'", d.name.name);
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let unit = self.var(kind, index).unit;
+        if let Some((a, b)) = &d.bounds {
+            let la = self.lower_const(a, &what);
+            let lb = self.lower_const(b, &what);
+            for (l, e) in [(&la, a), (&lb, b)] {
+                if let (Some((_, u)), Some(du)) = (l, unit.known()) {
+                    if let Some(x) = u.known() {
+                        if x != du {
+                            self.err(
+                                "E070",
+                                e.span,
+                                format!("'{}' is in {du} but this bound has unit {x}", d.name.name),
+                            );
+                        }
+                    }
+                }
+            }
+            if let (Some((x, _)), Some((y, _))) = (la, lb) {
+                lo = x;
+                hi = y;
+                if lo > hi {
+                    self.err(
+                        "E040",
+                        a.span.to(b.span),
+                        format!(
+                            "{} '{}': lower bound {} is greater than upper bound {}",
+                            kind.noun(),
+                            d.name.name,
+                            fmt_num(lo),
+                            fmt_num(hi)
+                        ),
+                    );
+                } else if lo == hi && matches!(kind, DeclKind::State | DeclKind::Control) {
+                    let n = &d.name.name;
+                    let msg = format!(
+                        "{} '{n}' has equal bounds [{}, {}]: it is fixed; remove it or use a parameter",
+                        kind.noun(),
+                        fmt_num(lo),
+                        fmt_num(hi)
+                    );
+                    self.warn("W041", a.span.to(b.span), msg);
+                }
+            }
+        }
+        let mut scale = None;
+        if let Some(s) = &d.scale {
+            if let Some((v, _)) = self.lower_const(s, &format!("scale of '{}'", d.name.name)) {
+                if !(v > 0.0 && v.is_finite()) {
+                    self.err(
+                        "E096",
+                        s.span,
+                        format!(
+                            "the scale of '{}' must be a positive number, found {}",
+                            d.name.name,
+                            fmt_num(v)
+                        ),
+                    );
+                } else {
+                    scale = Some(v);
+                }
+            }
+        }
+        let v = self.var_mut(kind, index);
+        v.lo = lo;
+        v.hi = hi;
+        v.scale = scale;
+    }
+
+    fn var(&self, kind: DeclKind, i: usize) -> &VarData {
+        match kind {
+            DeclKind::State => &self.states[i],
+            DeclKind::Control => &self.controls[i],
+            _ => &self.statics[i],
+        }
+    }
+    fn var_mut(&mut self, kind: DeclKind, i: usize) -> &mut VarData {
+        match kind {
+            DeclKind::State => &mut self.states[i],
+            DeclKind::Control => &mut self.controls[i],
+            _ => &mut self.statics[i],
+        }
+    }
+
+    fn time_decl(&mut self, t: &'a TimeDecl) {
+        self.time_name = t.name.name.clone();
+        self.time_unit = self.unit_of(t.unit.as_ref());
+        self.time_unit_text = t
+            .unit
+            .as_ref()
+            .map(|u| self.src.snippet(u.span).trim().to_string());
+        let end_of = |r: &mut Self, e: &Expr, which: &str| -> Option<EndVal> {
+            if let ExprKind::Name(id) = &e.kind {
+                if let Some(Decl {
+                    kind: DeclKind::Static,
+                    index,
+                    ..
+                }) = r.globals.get(&id.name).copied()
+                {
+                    let v = r.statics[index].clone();
+                    if !(v.lo.is_finite() && v.hi.is_finite()) {
+                        r.err(
+                            "E050",
+                            id.span,
+                            format!(
+                                "'{}' must have finite bounds when used as the {which} time",
+                                id.name
+                            ),
+                        )
+                        .helps
+                        .push(format!(
+                            "declare e.g. 'variables {{ {}: s in [0.1, 100]; }}'",
+                            id.name
+                        ));
+                    }
+                    if let (Some(a), Some(b)) = (v.unit.known(), r.time_unit.known()) {
+                        if a != b {
+                            r.err(
+                                "E070",
+                                id.span,
+                                format!("'{}' is in {a} but the time is in {b}", id.name),
+                            );
+                        }
+                    }
+                    return Some(EndVal::Static(index));
+                }
+                if matches!(id.name.as_str(), "t0" | "tf") && !r.globals.contains_key(&id.name) {
+                    r.err(
+                        "E001",
+                        id.span,
+                        format!("'{}' is not declared: a free {which} time is a static variable, declare it in variables {{ }}", id.name),
+                    )
+                    .helps
+                    .push(format!("add 'variables {{ {}: s in [0.1, 100]; }}'", id.name));
+                    return None;
+                }
+            }
+            r.lower_const(e, &format!("the {which} time"))
+                .map(|(v, _)| EndVal::Fixed(v))
+        };
+        let s = end_of(self, &t.start, "initial");
+        let f = end_of(self, &t.end, "final");
+        if let Some(s) = s {
+            self.t0 = s;
+        }
+        if let Some(f) = f {
+            self.tf = f;
+        }
+        // a declared `tf` / `t0` must be the end it names
+        for (name, end) in [("t0", self.t0), ("tf", self.tf)] {
+            if let Some(Decl {
+                kind: DeclKind::Static,
+                index,
+                span,
+            }) = self.globals.get(name).copied()
+            {
+                if !matches!(end, EndVal::Static(i) if i == index) {
+                    self.err(
+                        "E003",
+                        span,
+                        format!(
+                            "'{name}' is reserved for the {} time; use it in 'time t in [t0, tf]'",
+                            if name == "t0" { "initial" } else { "final" }
+                        ),
+                    );
+                }
+            }
+        }
+        match (self.t0, self.tf) {
+            (EndVal::Fixed(a), EndVal::Fixed(b)) if a >= b => {
+                self.err(
+                    "E052",
+                    t.span,
+                    format!(
+                        "empty time horizon: t0 = {} is not less than tf = {}",
+                        fmt_num(a),
+                        fmt_num(b)
+                    ),
+                );
+            }
+            (EndVal::Fixed(a), EndVal::Static(i)) if self.statics[i].lo <= a => {
+                let n = self.statics[i].name.clone();
+                let span = t.end.span;
+                self.warn(
+                    "W051",
+                    span,
+                    format!("'{n}' may reach {} (= t0); the transcription degenerates — use a small positive lower bound such as {}", fmt_num(a), fmt_num(a + 0.1)),
+                );
+            }
+            _ => {}
+        }
+    }
+
+    fn dynamics_eq(&mut self, eq: &'a DynEq, seen: &mut [Option<&'a DynEq>]) {
+        let id = &eq.state;
+        let state = match self.globals.get(&id.name).copied() {
+            Some(Decl {
+                kind: DeclKind::State,
+                index,
+                ..
+            }) => index,
+            Some(Decl {
+                kind: DeclKind::Control,
+                span,
+                ..
+            }) => {
+                let line = self.line(span);
+                let d = Diagnostic::error("E012", id.span, "der() applied to a control")
+                    .with_label("only states have derivatives")
+                    .with_secondary(span, format!("'{}' is declared here as a control", id.name))
+                    .with_help(format!("to model actuator dynamics, move '{}' to states {{ }} and add a control for its command", id.name));
+                let _ = line;
+                self.diags.push(d);
+                return;
+            }
+            Some(d) => {
+                let extra = if d.kind == DeclKind::Static {
+                    "; its derivative is zero by definition"
+                } else {
+                    ""
+                };
+                self.err(
+                    "E013",
+                    id.span,
+                    format!(
+                        "der() applied to '{}', {} {}{extra}",
+                        id.name,
+                        d.kind.article(),
+                        d.kind.noun()
+                    ),
+                );
+                return;
+            }
+            None => {
+                self.unknown_name(id, &Scope::default());
+                return;
+            }
+        };
+        if let Some(prev) = seen[state] {
+            let line = self.line(prev.span);
+            self.err(
+                "E011",
+                eq.lhs_span,
+                format!(
+                    "second equation for der({}) (first at line {line})",
+                    id.name
+                ),
+            );
+            return;
+        }
+        seen[state] = Some(eq);
+        let mut mass = 1.0;
+        let mut mass_unit = U::Literal;
+        if let Some(m) = &eq.mass {
+            self.const_code = "E015";
+            let what = format!("the coefficient of der({})", id.name);
+            let r = self.lower_const(m, &what);
+            self.const_code = "E028";
+            match r {
+                Some((v, u)) if v != 0.0 && v.is_finite() => {
+                    mass = v;
+                    mass_unit = u;
+                }
+                Some((v, _)) => {
+                    self.err(
+                        "E015",
+                        m.span,
+                        format!(
+                            "{what} must be a nonzero constant expression; '{}' evaluates to {}",
+                            self.snippet(m.span),
+                            fmt_num(v)
+                        ),
+                    );
+                    return;
+                }
+                None => return,
+            }
+        }
+        self.in_dynamics = Some(state);
+        let terms = sum_terms(&eq.rhs);
+        let mut acc: Option<Ex> = None;
+        let mut unit = U::Literal;
+        let mut ok = true;
+        let lhs_unit = match (mass_unit, self.states[state].unit, self.time_unit) {
+            (m, U::Known(x), U::Known(t)) if m != U::Unknown => {
+                let m = m.known().unwrap_or(Dim::NONE);
+                Some(m.mul(x).div(t))
+            }
+            _ => None,
+        };
+        let mut reported = false;
+        for (neg, term) in terms {
+            let Some(l) = self.lower(term, Ctx::Path, &Scope::default()) else {
+                ok = false;
+                continue;
+            };
+            if let (Some(want), Some(got)) = (lhs_unit, l.unit.known()) {
+                if want != got && !reported {
+                    reported = true;
+                    let lhs = if eq.mass.is_some() {
+                        self.snippet(eq.lhs_span)
+                    } else {
+                        format!("der({})", id.name)
+                    };
+                    let d = Diagnostic::error(
+                        "E071",
+                        term.span,
+                        format!("unit mismatch in the dynamics of '{}': {lhs} has unit {want} but this term has unit {got}", id.name),
+                    )
+                    .with_label(got.to_string())
+                    .with_secondary(eq.lhs_span, want.to_string())
+                    .with_note(format!("every term must have the unit of the left side, {want}"));
+                    self.diags.push(d);
+                }
+            } else if !reported {
+                if let (Some(a), Some(b)) = (unit.known(), l.unit.known()) {
+                    if a != b {
+                        reported = true;
+                        self.err(
+                            "E071",
+                            term.span,
+                            format!("unit mismatch in the dynamics of '{}': terms have units {a} and {b}", id.name),
+                        );
+                    }
+                }
+            }
+            unit = join_units(unit, l.unit);
+            let ex = if neg { Ex::un(UFn::Neg, l.ex) } else { l.ex };
+            acc = Some(match acc {
+                None => ex,
+                Some(a) => Ex::add(a, ex),
+            });
+        }
+        self.in_dynamics = None;
+        if !ok {
+            return;
+        }
+        let rhs = acc.unwrap_or_else(|| Ex::constant(0.0));
+        let rhs = if mass != 1.0 {
+            Ex::div(rhs, Ex::constant(mass))
+        } else {
+            rhs
+        };
+        let unit = match (unit, mass_unit) {
+            (U::Known(a), U::Known(m)) => U::Known(a.div(m)),
+            (u, U::Literal) => u,
+            _ => U::Unknown,
+        };
+        self.dyn_rhs[state] = Some(L { ex: rhs, unit });
+    }
+
+    /// Handles `x = value` in initial/final. Returns Some(true) when the
+    /// constraint became a fixed end value.
+    fn simple_fix(
+        &mut self,
+        c: &Constraint,
+        sc: &Scope,
+        end: End,
+        initial: &mut [Option<(f64, Span)>],
+        fin: &mut [Option<(f64, Span)>],
+    ) -> Option<bool> {
+        let ExprKind::Name(id) = &c.first.kind else {
+            return None;
+        };
+        let Some(Decl {
+            kind: DeclKind::State,
+            index,
+            ..
+        }) = self.globals.get(&id.name).copied()
+        else {
+            return None;
+        };
+        let (v, u) = {
+            let saved = std::mem::take(&mut self.diags);
+            let r = self.lower_const_in(&c.second, "", sc);
+            let failed = self.diags.iter().any(|d| d.is_error());
+            self.diags = saved;
+            if failed {
+                return None;
+            }
+            r?
+        };
+        if let (Some(a), Some(b)) = (self.states[index].unit.known(), u.known()) {
+            if a != b {
+                return None; // let the general path report the unit error
+            }
+        }
+        let var = &self.states[index];
+        let (lo, hi) = (var.lo, var.hi);
+        if !(lo <= v && v <= hi) {
+            self.err(
+                "E042",
+                c.second.span,
+                format!(
+                    "{} value {} = {} is outside the bounds of '{}' [{}, {}]",
+                    if end == End::T0 { "initial" } else { "final" },
+                    id.name,
+                    fmt_num(v),
+                    id.name,
+                    fmt_num(lo),
+                    fmt_num(hi)
+                ),
+            );
+            return Some(true);
+        }
+        let slots = if end == End::T0 { initial } else { fin };
+        if let Some((prev, ps)) = slots[index] {
+            let (l1, l2) = (self.line(ps), self.line(c.span));
+            let d = Diagnostic::error(
+                "E043",
+                c.span,
+                format!(
+                    "'{}' is fixed twice at {}: = {} (line {l1}) and = {} (line {l2})",
+                    id.name,
+                    end.name(),
+                    fmt_num(prev),
+                    fmt_num(v)
+                ),
+            )
+            .with_secondary(ps, "first fixed here");
+            self.diags.push(d);
+            return Some(true);
+        }
+        slots[index] = Some((v, c.span));
+        Some(true)
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn guesses(
+        &mut self,
+        file: &'a ast::File,
+    ) -> (Vec<Option<f64>>, Vec<Option<Ex>>, Vec<Option<Ex>>) {
+        let entries: Vec<&GuessEntry> = file
+            .items
+            .iter()
+            .filter_map(|(i, _)| {
+                if let Item::Guess(v) = i {
+                    Some(v)
+                } else {
+                    None
+                }
+            })
+            .flatten()
+            .collect();
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        let mut statics: Vec<Option<f64>> = vec![None; self.statics.len()];
+        // statics first: the other guesses may use them
+        for e in &entries {
+            if let Some(Decl {
+                kind: DeclKind::Static,
+                index,
+                ..
+            }) = self.globals.get(&e.name.name).copied()
+            {
+                if self.dup_guess(e, &mut seen) {
+                    continue;
+                }
+                if let Some((v, _)) =
+                    self.lower_const(&e.value, &format!("the guess of '{}'", e.name.name))
+                {
+                    statics[index] = Some(self.clip_guess(
+                        &e.name.name,
+                        v,
+                        DeclKind::Static,
+                        index,
+                        e.value.span,
+                    ));
+                }
+            }
+        }
+        self.static_guess_values = statics
+            .iter()
+            .enumerate()
+            .map(|(i, g)| g.unwrap_or_else(|| default_static_guess(&self.statics[i])))
+            .collect();
+        let mut states = vec![None; self.states.len()];
+        let mut controls = vec![None; self.controls.len()];
+        for e in &entries {
+            let decl = self.globals.get(&e.name.name).copied();
+            match decl {
+                Some(Decl {
+                    kind: DeclKind::Static,
+                    ..
+                }) => {}
+                Some(Decl {
+                    kind: k @ (DeclKind::State | DeclKind::Control),
+                    index,
+                    ..
+                }) => {
+                    if self.dup_guess(e, &mut seen) {
+                        continue;
+                    }
+                    let Some(l) = self.lower(&e.value, Ctx::Guess, &Scope::default()) else {
+                        continue;
+                    };
+                    let ex = match l.ex.as_const() {
+                        Some(v) => {
+                            Ex::constant(self.clip_guess(&e.name.name, v, k, index, e.value.span))
+                        }
+                        None => l.ex,
+                    };
+                    if k == DeclKind::State {
+                        states[index] = Some(ex);
+                    } else {
+                        controls[index] = Some(ex);
+                    }
+                }
+                Some(d) => {
+                    self.err(
+                        "E090",
+                        e.name.span,
+                        format!(
+                            "cannot guess '{}': it is {} {}",
+                            e.name.name,
+                            d.kind.article(),
+                            d.kind.noun()
+                        ),
+                    );
+                }
+                None => {
+                    let mut msg = format!(
+                        "cannot guess '{}': no state, control or static variable has that name",
+                        e.name.name
+                    );
+                    let names: Vec<String> = self
+                        .globals
+                        .iter()
+                        .filter(|(_, d)| {
+                            matches!(
+                                d.kind,
+                                DeclKind::State | DeclKind::Control | DeclKind::Static
+                            )
+                        })
+                        .map(|(n, _)| n.clone())
+                        .collect();
+                    if let Some(s) =
+                        suggestions(&e.name.name, names.iter().map(|s| s.as_str()), 1).first()
+                    {
+                        msg.push_str(&format!("; did you mean '{s}'?"));
+                    }
+                    self.err("E090", e.name.span, msg);
+                }
+            }
+        }
+        (statics, states, controls)
+    }
+
+    fn dup_guess(&mut self, e: &GuessEntry, seen: &mut HashMap<String, Span>) -> bool {
+        if let Some(prev) = seen.get(&e.name.name).copied() {
+            let line = self.line(prev);
+            self.err(
+                "E090",
+                e.name.span,
+                format!("'{}' is guessed twice (first at line {line})", e.name.name),
+            );
+            return true;
+        }
+        seen.insert(e.name.name.clone(), e.name.span);
+        false
+    }
+
+    fn clip_guess(&mut self, name: &str, v: f64, kind: DeclKind, index: usize, span: Span) -> f64 {
+        let var = self.var(kind, index);
+        let (lo, hi) = (var.lo, var.hi);
+        if v > hi {
+            self.warn(
+                "W091",
+                span,
+                format!(
+                    "guess for '{name}' ({}) exceeds its upper bound {} and was clipped",
+                    fmt_num(v),
+                    fmt_num(hi)
+                ),
+            );
+            hi
+        } else if v < lo {
+            self.warn(
+                "W091",
+                span,
+                format!(
+                    "guess for '{name}' ({}) is below its lower bound {} and was clipped",
+                    fmt_num(v),
+                    fmt_num(lo)
+                ),
+            );
+            lo
+        } else {
+            v
+        }
+    }
+
+    fn seed(
+        &mut self,
+        file: &'a ast::File,
+        initial: &[Option<(f64, Span)>],
+        fin: &[Option<(f64, Span)>],
+    ) -> Option<SeedSpec> {
+        let seeds: Vec<&Seed> = file
+            .items
+            .iter()
+            .filter_map(|(i, _)| if let Item::Seed(s) = i { Some(s) } else { None })
+            .collect();
+        if seeds.len() > 1 {
+            self.err("E098", seeds[1].span, "a model has at most one seed block");
+        }
+        let s = *seeds.first()?;
+        if s.kind.name != "pso" {
+            self.err(
+                "E098",
+                s.kind.span,
+                format!("unknown seeder '{}'; version 1 has 'pso'", s.kind.name),
+            );
+            return None;
+        }
+        let mut plane = Vec::new();
+        let mut heading = None;
+        let mut settings: Vec<(String, f64)> = Vec::new();
+        let mut seen = HashSet::new();
+        let mut ok = true;
+        for e in &s.entries {
+            let key = e.key.name.as_str();
+            if !SEED_KEYS.contains(&key) {
+                let mut msg = format!("unknown seed setting '{key}'");
+                if let Some(b) = suggestions(key, SEED_KEYS.iter().copied(), 1).first() {
+                    msg.push_str(&format!("; did you mean '{b}'?"));
+                }
+                self.err("E098", e.key.span, msg)
+                    .helps
+                    .push(format!("settings are: {}", SEED_KEYS.join(", ")));
+                ok = false;
+                continue;
+            }
+            if !seen.insert(key.to_string()) {
+                self.err(
+                    "E098",
+                    e.key.span,
+                    format!("seed setting '{key}' is given twice"),
+                );
+                ok = false;
+                continue;
+            }
+            let state_of = |r: &mut Self, id: &Ident| -> Option<usize> {
+                match r.globals.get(&id.name).copied() {
+                    Some(Decl {
+                        kind: DeclKind::State,
+                        index,
+                        ..
+                    }) => Some(index),
+                    _ => {
+                        r.err("E098", id.span, format!("'{}' is not a state", id.name));
+                        None
+                    }
+                }
+            };
+            match key {
+                "plane" => {
+                    let names: Vec<Ident> = match &e.value {
+                        SeedValue::Names(n) => n.clone(),
+                        SeedValue::Expr(Expr {
+                            kind: ExprKind::Name(n),
+                            ..
+                        }) => vec![n.clone()],
+                        _ => {
+                            self.err(
+                                "E098",
+                                e.value_span,
+                                "plane takes the position states, e.g. (px, py)",
+                            );
+                            ok = false;
+                            continue;
+                        }
+                    };
+                    if !(2..=3).contains(&names.len()) {
+                        self.err(
+                            "E098",
+                            e.value_span,
+                            format!("plane takes 2 or 3 states, found {}", names.len()),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    for n in &names {
+                        match state_of(self, n) {
+                            Some(i) => {
+                                if initial[i].is_none() || fin[i].is_none() {
+                                    self.err(
+                                        "E098",
+                                        n.span,
+                                        format!("the seed's plane state '{}' must be fixed in both initial {{ }} and final {{ }}", n.name),
+                                    );
+                                    ok = false;
+                                }
+                                let v = &self.states[i];
+                                if !(v.lo.is_finite() && v.hi.is_finite()) {
+                                    self.err(
+                                        "E098",
+                                        n.span,
+                                        format!("the seed's plane state '{}' needs finite bounds: the swarm searches inside them", n.name),
+                                    );
+                                    ok = false;
+                                }
+                                plane.push(i);
+                            }
+                            None => ok = false,
+                        }
+                    }
+                }
+                "heading" => match &e.value {
+                    SeedValue::Expr(Expr {
+                        kind: ExprKind::Name(n),
+                        ..
+                    }) => match state_of(self, n) {
+                        Some(i) => heading = Some(i),
+                        None => ok = false,
+                    },
+                    _ => {
+                        self.err("E098", e.value_span, "heading takes the name of a state");
+                        ok = false;
+                    }
+                },
+                "inertia" => {
+                    let exprs: Vec<&Expr> = match &e.value {
+                        SeedValue::Tuple(v) => v.iter().collect(),
+                        SeedValue::Expr(x) => vec![x],
+                        _ => vec![],
+                    };
+                    if exprs.is_empty() || exprs.len() > 2 {
+                        self.err(
+                            "E098",
+                            e.value_span,
+                            "inertia takes a number or (start, end)",
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    let mut vals = Vec::new();
+                    for x in &exprs {
+                        match self.lower_const(x, "the inertia") {
+                            Some((v, _)) if (0.0..=1.5).contains(&v) => vals.push(v),
+                            Some((v, _)) => {
+                                self.err(
+                                    "E098",
+                                    x.span,
+                                    format!("inertia must be in [0, 1.5], found {}", fmt_num(v)),
+                                );
+                                ok = false;
+                            }
+                            None => ok = false,
+                        }
+                    }
+                    if vals.len() == exprs.len() {
+                        settings.push(("inertia_start".into(), vals[0]));
+                        settings.push(("inertia_end".into(), *vals.last().unwrap()));
+                    }
+                }
+                _ => {
+                    let SeedValue::Expr(x) = &e.value else {
+                        self.err("E098", e.value_span, format!("'{key}' takes a number"));
+                        ok = false;
+                        continue;
+                    };
+                    let Some((v, _)) = self.lower_const(x, &format!("seed setting '{key}'")) else {
+                        ok = false;
+                        continue;
+                    };
+                    let (valid, want) = match key {
+                        "speed" | "c1" | "c2" | "penalty" => {
+                            (v > 0.0 && v.is_finite(), "a positive number")
+                        }
+                        "waypoints" => (
+                            v.fract() == 0.0 && (1.0..=50.0).contains(&v),
+                            "an integer from 1 to 50",
+                        ),
+                        "particles" => (
+                            v.fract() == 0.0 && (2.0..=10000.0).contains(&v),
+                            "an integer from 2 to 10000",
+                        ),
+                        "iterations" => (
+                            v.fract() == 0.0 && (1.0..=100000.0).contains(&v),
+                            "an integer from 1 to 100000",
+                        ),
+                        _ => (
+                            v.fract() == 0.0 && (0.0..=4294967295.0).contains(&v),
+                            "a non-negative integer",
+                        ),
+                    };
+                    if !valid {
+                        self.err(
+                            "E098",
+                            x.span,
+                            format!("'{key}' must be {want}, found {}", fmt_num(v)),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    settings.push((key.to_string(), v));
+                }
+            }
+        }
+        if plane.is_empty() && !seen.contains("plane") {
+            self.err(
+                "E098",
+                s.span,
+                "seed pso needs 'plane = (x, y);', the position states of the path",
+            );
+            ok = false;
+        }
+        let free_time =
+            matches!(self.tf, EndVal::Static(_)) || matches!(self.t0, EndVal::Static(_));
+        if free_time && !settings.iter().any(|(k, _)| k == "speed") {
+            self.err(
+                "E098",
+                s.span,
+                "seed pso needs 'speed = ...;' when the time horizon is free (tf = length / speed)",
+            );
+            ok = false;
+        }
+        ok.then(|| SeedSpec {
+            kind: "pso".into(),
+            plane,
+            heading,
+            settings,
+        })
+    }
+
+    fn solver_options(&mut self, file: &'a ast::File) -> Vec<(String, OptionValue)> {
+        let mut out: Vec<(String, OptionValue)> = Vec::new();
+        for (item, _) in &file.items {
+            let Item::Solver(entries) = item else {
+                continue;
+            };
+            for e in entries {
+                let key = e.key.name.as_str();
+                let value = match &e.value {
+                    OptValue::Str(s) => OptionValue::Text(s.clone()),
+                    OptValue::Expr(Expr {
+                        kind: ExprKind::Name(n),
+                        ..
+                    }) if !self.globals.contains_key(&n.name)
+                        && builtins::lookup(&n.name).is_none() =>
+                    {
+                        OptionValue::Text(n.name.clone())
+                    }
+                    OptValue::Expr(x) => {
+                        match self.lower_const(x, &format!("solver option '{key}'")) {
+                            Some((v, _)) => OptionValue::Number(v),
+                            None => continue,
+                        }
+                    }
+                };
+                if key.contains('.') {
+                    out.push((key.to_string(), value));
+                    continue;
+                }
+                if let Some(v) = check_option(key, &value) {
+                    match v {
+                        Ok(()) => {
+                            out.retain(|(k, _)| k != key);
+                            out.push((key.to_string(), value));
+                        }
+                        Err(msg) => {
+                            self.err("E096", e.value_span, msg);
+                        }
+                    }
+                } else {
+                    let names: Vec<&str> = SOLVER_OPTIONS.iter().map(|(n, _)| *n).collect();
+                    let mut msg = format!("unknown solver option '{key}'");
+                    if let Some(s) = suggestions(key, names.iter().copied(), 1).first() {
+                        msg.push_str(&format!("; did you mean '{s}'?"));
+                    }
+                    self.err("E095", e.key.span, msg)
+                        .helps
+                        .push(format!("options are: {}", names.join(", ")));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Checks a solver option against the schema: `None` if the key is
+/// unknown, `Some(Err(message))` for a bad value.
+pub fn check_option(key: &str, value: &OptionValue) -> Option<Result<(), String>> {
+    let (_, kind) = SOLVER_OPTIONS.iter().find(|(k, _)| *k == key)?;
+    let shown = match value {
+        OptionValue::Number(v) => fmt_num(*v),
+        OptionValue::Text(t) => format!("'{t}'"),
+    };
+    Some(match (kind, value) {
+        (OptKind::Int(min), OptionValue::Number(v))
+            if v.fract() == 0.0 && *v >= *min as f64 && *v <= 1e7 =>
+        {
+            Ok(())
+        }
+        (OptKind::Int(min), _) => Err(format!("'{key}' must be an integer ≥ {min}, found {shown}")),
+        (OptKind::Positive, OptionValue::Number(v)) if *v > 0.0 && v.is_finite() => Ok(()),
+        (OptKind::Positive, _) => Err(format!("'{key}' must be a positive number, found {shown}")),
+        (OptKind::Choice(c), OptionValue::Text(t)) if c.contains(&t.as_str()) => Ok(()),
+        (OptKind::Choice(c), _) => Err(format!(
+            "'{key}' must be one of {}, found {shown}",
+            c.join(", ")
+        )),
+        (OptKind::Text, OptionValue::Text(_)) => Ok(()),
+        (OptKind::Text, _) => Err(format!("'{key}' must be a string, found {shown}")),
+    })
+}
+
+fn default_static_guess(v: &VarData) -> f64 {
+    if v.lo.is_finite() && v.hi.is_finite() {
+        0.5 * (v.lo + v.hi)
+    } else {
+        0.0f64.clamp(v.lo, v.hi)
+    }
+}
+
+fn join_units(a: U, b: U) -> U {
+    match (a, b) {
+        (U::Known(x), _) => U::Known(x),
+        (_, U::Known(y)) => U::Known(y),
+        (U::Literal, U::Literal) => U::Literal,
+        _ => U::Unknown,
+    }
+}
+
+fn cond_span(c: &Cond) -> Span {
+    match c {
+        Cond::Or(v) | Cond::And(v) => v
+            .iter()
+            .map(cond_span)
+            .reduce(|a, b| a.to(b))
+            .unwrap_or_default(),
+        Cond::Not(x) => cond_span(x),
+        Cond::Cmp(_, _, _, s) => *s,
+        Cond::Bare(e) => e.span,
+    }
+}
+
+/// The additive terms of an expression, with their signs.
+fn sum_terms(e: &Expr) -> Vec<(bool, &Expr)> {
+    let mut out = Vec::new();
+    fn go<'e>(e: &'e Expr, neg: bool, out: &mut Vec<(bool, &'e Expr)>) {
+        match &e.kind {
+            ExprKind::Binary(BinOp::Add, a, b) => {
+                go(a, neg, out);
+                go(b, neg, out);
+            }
+            ExprKind::Binary(BinOp::Sub, a, b) => {
+                go(a, neg, out);
+                go(b, !neg, out);
+            }
+            _ => out.push((neg, e)),
+        }
+    }
+    go(e, false, &mut out);
+    out
+}
+
+/// Evaluates a path expression that depends only on states, with the given
+/// state values; `None` if it depends on anything else or a value is missing.
+fn eval_states(ex: &Ex, value: &dyn Fn(usize) -> Option<f64>) -> Option<f64> {
+    fn go(
+        ex: &Ex,
+        value: &dyn Fn(usize) -> Option<f64>,
+        memo: &mut HashMap<*const crate::ir::Node, f64>,
+    ) -> Option<f64> {
+        let p = std::rc::Rc::as_ptr(&ex.0);
+        if let Some(v) = memo.get(&p) {
+            return Some(*v);
+        }
+        let v = match ex.kind() {
+            Kind::Const(v) => *v,
+            Kind::Input(Input::State(i)) => value(*i)?,
+            Kind::Input(_) => return None,
+            Kind::Un(f, a) => crate::ir::eval_un(*f, go(a, value, memo)?),
+            Kind::Bin(f, a, b) => crate::ir::eval_bin(*f, go(a, value, memo)?, go(b, value, memo)?),
+            Kind::Powi(a, n) => go(a, value, memo)?.powi(*n),
+            Kind::Powf(a, q) => go(a, value, memo)?.powf(*q),
+            Kind::Select(c, a, b) => {
+                if go(c, value, memo)? != 0.0 {
+                    go(a, value, memo)?
+                } else {
+                    go(b, value, memo)?
+                }
+            }
+            Kind::Interp(t, a) => crate::ir::interp_f64(&t.0, &t.1, go(a, value, memo)?),
+        };
+        memo.insert(p, v);
+        Some(v)
+    }
+    go(ex, value, &mut HashMap::new())
+}

@@ -1,0 +1,39 @@
+//! The command line: thin wrappers over the crates.
+
+mod args;
+mod check;
+
+pub use args::Args;
+
+/// Runs the command line; returns the process exit code.
+pub fn run(argv: Vec<String>) -> i32 {
+    let mut args = Args::new(argv);
+    let cmd = args.next_positional();
+    let r = match cmd.as_deref() {
+        Some("check") => check::run(&mut args),
+        Some("help") | Some("--help") | Some("-h") | None => {
+            print!("{USAGE}");
+            Ok(0)
+        }
+        Some("--version") | Some("-V") => {
+            println!("ocp {}", env!("CARGO_PKG_VERSION"));
+            Ok(0)
+        }
+        Some(other) => Err(anyhow::anyhow!("unknown command '{other}'\n\n{USAGE}")),
+    };
+    match r {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    }
+}
+
+pub const USAGE: &str = "\
+usage: ocp <command> [options]
+
+commands:
+  check FILE [--set name=value]... [--deny-warnings]
+        parse and check a model file; print a summary, or the diagnostics
+";
