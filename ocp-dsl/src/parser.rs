@@ -277,6 +277,26 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let next_char = text[pos..].chars().next();
     let expects_name = positives.contains(&Rule::ident);
 
+    // E024: a comparison outside `if(...)`
+    let rest = &text[pos..];
+    let cmp = if rest.starts_with("!=") {
+        Some("!=")
+    } else if rest.starts_with('<') && !rest.starts_with("<=") {
+        Some("<")
+    } else if rest.starts_with('>') && !rest.starts_with(">=") {
+        Some(">")
+    } else {
+        None
+    };
+    if let Some(op) = cmp {
+        return Diagnostic::error(
+            "E024",
+            Span::new(pos, pos + op.len()),
+            format!("comparison '{op}' is only allowed in the first argument of if(...)"),
+        )
+        .with_label("not a constraint relation")
+        .with_help("constraints use <=, >= or =");
+    }
     // P003: `**`
     if next_char == Some('*') && prev_char == Some('*') {
         return Diagnostic::error("P003", Span::new(pos - 1, pos + 1), "use `^` for powers")

@@ -301,6 +301,8 @@ struct Resolver<'a> {
     lints: Vec<Diagnostic>,
     /// `--set name=value` overrides of parameters.
     overrides: Vec<(String, f64)>,
+    /// The whole constant expression being lowered, for messages.
+    const_expr: Option<Span>,
 }
 
 fn fmt_num(v: f64) -> String {
@@ -353,6 +355,7 @@ pub fn resolve(
         pending_abs: Vec::new(),
         lints: Vec::new(),
         overrides: overrides.to_vec(),
+        const_expr: None,
     };
     let out = r.run(file, overrides);
     let mut diags = r.diags;
@@ -782,8 +785,10 @@ impl<'a> Resolver<'a> {
 
     fn lower_const_in(&mut self, e: &Expr, what: &str, sc: &Scope) -> Option<(f64, U)> {
         let saved = std::mem::replace(&mut self.const_what, what.to_string());
+        let saved_span = self.const_expr.replace(e.span);
         let l = self.lower(e, Ctx::Const, sc);
         self.const_what = saved;
+        self.const_expr = saved_span;
         let l = l?;
         match l.ex.as_const() {
             Some(v) => Some((v, l.unit)),
@@ -966,16 +971,13 @@ impl<'a> Resolver<'a> {
                     .iter()
                     .all(|i| i.as_const().is_some_and(f64::is_finite))
             {
-                let prefix = if self.const_what.is_empty() {
-                    String::new()
+                let shown = self.snippet(self.const_expr.unwrap_or(span));
+                let msg = if self.const_what.is_empty() {
+                    format!("{}: {what}", self.snippet(span))
                 } else {
-                    format!("{} = ", self.const_what)
+                    format!("{} = {shown}: {what}", self.const_what)
                 };
-                self.err(
-                    "E031",
-                    span,
-                    format!("{prefix}{}: {what}", self.snippet(span)),
-                );
+                self.err("E031", span, msg);
             }
         }
     }
@@ -2981,6 +2983,9 @@ impl<'a> Resolver<'a> {
         // W046: a fixed end that violates a state-only path constraint
         for (end, fixed) in [("initial", &initial_fixed), ("final", &final_fixed)] {
             for (g, info) in path.iter().zip(&path_info) {
+                if !g.depends_on_inputs() {
+                    continue;
+                }
                 let v = eval_states(g, &|i| fixed.get(i).copied().flatten().map(|(v, _)| v));
                 if let Some(v) = v {
                     if v < info.lower - 1e-9 || v > info.upper + 1e-9 {

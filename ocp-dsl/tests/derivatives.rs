@@ -1,0 +1,215 @@
+//! Compiled Jacobians and Hessians against central finite differences at
+//! random points, for every model file; and the AUV's compiled dynamics
+//! and path constraints against a hand-written Rust evaluation.
+
+mod common;
+use common::{model_files, Rng};
+use ocp_core::problem::VariableInfo;
+use ocp_core::OcpModel;
+
+fn sample(v: &VariableInfo, rng: &mut Rng) -> f64 {
+    let (lo, hi) = (v.lower.max(-5.0), v.upper.min(5.0));
+    if lo < hi {
+        rng.range(lo, hi)
+    } else if v.lower.is_finite() && v.upper.is_finite() {
+        v.lower
+    } else if v.lower.is_finite() {
+        v.lower + rng.range(0.1, 2.0)
+    } else {
+        v.upper - rng.range(0.1, 2.0)
+    }
+}
+
+type Eval<'a> = Box<dyn Fn(&[f64], &mut [f64]) + 'a>;
+
+/// Checks one function family at `z`: the Jacobian by central differences
+/// of the values, the Hessian of `w . out` by central differences of the Jacobian.
+fn check_family(
+    name: &str,
+    z: &[f64],
+    n_out: usize,
+    value: Eval,
+    jac: Eval,
+    jac_pattern: &ocp_core::problem::SparsityPattern,
+    hess: &dyn Fn(&[f64], &[f64], &mut [f64]),
+    hess_pattern: &ocp_core::problem::SparsityPattern,
+    rng: &mut Rng,
+) {
+    let n = z.len();
+    let mut j = vec![0.0; jac_pattern.nnz()];
+    jac(z, &mut j);
+    let jd = jac_pattern.to_dense(&j);
+    let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()));
+    for c in 0..n {
+        let h = 1e-6 * (1.0 + z[c].abs());
+        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+        zp[c] += h;
+        zm[c] -= h;
+        let (mut fp, mut fm) = (vec![0.0; n_out], vec![0.0; n_out]);
+        value(&zp, &mut fp);
+        value(&zm, &mut fm);
+        for r in 0..n_out {
+            let fd = (fp[r] - fm[r]) / (2.0 * h);
+            assert!(
+                close(jd[r][c], fd, 1e-6),
+                "{name}: d out[{r}] / d in[{c}] = {} but finite differences give {fd} at {z:?}",
+                jd[r][c]
+            );
+        }
+    }
+    // Hessian of the weighted sum
+    let w: Vec<f64> = (0..n_out).map(|_| rng.range(-1.0, 1.0)).collect();
+    let mut hv = vec![0.0; hess_pattern.nnz()];
+    hess(z, &w, &mut hv);
+    let hd = hess_pattern.to_dense(&hv);
+    let grad = |zz: &[f64]| -> Vec<f64> {
+        let mut jj = vec![0.0; jac_pattern.nnz()];
+        jac(zz, &mut jj);
+        let mut g = vec![0.0; n];
+        for (&(r, c), v) in jac_pattern.entries.iter().zip(&jj) {
+            g[c] += w[r] * v;
+        }
+        g
+    };
+    for c in 0..n {
+        let h = 1e-5 * (1.0 + z[c].abs());
+        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+        zp[c] += h;
+        zm[c] -= h;
+        let (gp, gm) = (grad(&zp), grad(&zm));
+        for r in c..n {
+            let fd = (gp[r] - gm[r]) / (2.0 * h);
+            assert!(
+                close(hd[r][c], fd, 1e-6),
+                "{name}: Hessian[{r}][{c}] = {} but finite differences give {fd} at {z:?}",
+                hd[r][c]
+            );
+        }
+    }
+    // the pattern is lower-triangular
+    assert!(hess_pattern.entries.iter().all(|&(r, c)| r >= c));
+}
+
+#[test]
+fn jacobians_and_hessians_match_finite_differences_for_every_model() {
+    let mut rng = Rng::new(7);
+    let files = model_files();
+    assert!(files.len() >= 3);
+    for f in files {
+        let c = ocp_dsl::compile_file(&f, &[]).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let m = &c.model;
+        let info = m.info();
+        let d = info.dims();
+        for trial in 0..5 {
+            let mut z: Vec<f64> = info.states.iter().map(|v| sample(v, &mut rng)).collect();
+            z.extend(info.controls.iter().map(|v| sample(v, &mut rng)));
+            z.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
+            z.push(rng.range(0.0, 1.0));
+            let name = format!("{} point family, trial {trial}", f.display());
+            check_family(
+                &name,
+                &z,
+                d.point_outputs(),
+                Box::new(|z, o| m.point(z, o)),
+                Box::new(|z, v| m.point_jacobian(z, v)),
+                m.point_jacobian_pattern(),
+                &|z, w, v| m.point_hessian(z, w, v),
+                m.point_hessian_pattern(),
+                &mut rng,
+            );
+            let mut e: Vec<f64> = info.states.iter().map(|v| sample(v, &mut rng)).collect();
+            e.extend(info.states.iter().map(|v| sample(v, &mut rng)));
+            e.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
+            e.extend((0..d.n_integral).map(|_| rng.range(-2.0, 2.0)));
+            let name = format!("{} endpoint family, trial {trial}", f.display());
+            check_family(
+                &name,
+                &e,
+                d.endpoint_outputs(),
+                Box::new(|z, o| m.endpoint(z, o)),
+                Box::new(|z, v| m.endpoint_jacobian(z, v)),
+                m.endpoint_jacobian_pattern(),
+                &|z, w, v| m.endpoint_hessian(z, w, v),
+                m.endpoint_hessian_pattern(),
+                &mut rng,
+            );
+        }
+    }
+}
+
+/// The AUV of `auv-reference.md`, written by hand.
+fn auv_reference(z: &[f64]) -> Vec<f64> {
+    let (px, py, psi, vx, vy, rz) = (z[0], z[1], z[2], z[3], z[4], z[5]);
+    let (tu, tv, tr) = (z[6], z[7], z[8]);
+    let (mu, mv, mr) = (215.0, 265.0, 80.0);
+    let mut out = vec![
+        vx * psi.cos() - vy * psi.sin(),
+        vx * psi.sin() + vy * psi.cos(),
+        rz,
+        (mv * vy * rz + (-70.0 - 100.0 * vx.abs()) * vx + tu) / mu,
+        (-mu * vx * rz + (-100.0 - 200.0 * vy.abs()) * vy + tv) / mv,
+        ((mu - mv) * vx * vy + (-50.0 - 100.0 * rz.abs()) * rz + tr) / mr,
+    ];
+    let obs = [
+        (5.0, 5.0, 1.0, 1.0, 2),
+        (8.0, 13.0, 4.0, 2.0, 6),
+        (18.0, 12.0, 2.0, 4.0, 6),
+        (20.0, 20.0, 1.0, 1.0, 2),
+    ];
+    let (l1, l2, d) = (0.8, 0.2, 0.2);
+    let corners = [
+        (l1, d / 2.0),
+        (l1, -d / 2.0),
+        (-l2, -d / 2.0),
+        (-l2, d / 2.0),
+    ];
+    for &(a, b, rx, ry, p) in &obs {
+        for &(dl, dw) in &corners {
+            let x = px + dl * psi.cos() - dw * psi.sin();
+            let y = py + dl * psi.sin() + dw * psi.cos();
+            let s = ((x - a) / rx).abs().powi(p) + ((y - b) / ry).abs().powi(p);
+            out.push(s.powf(1.0 / p as f64) - 1.0);
+        }
+    }
+    out
+}
+
+#[test]
+fn auv_compiled_values_equal_a_hand_written_evaluation() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/auv.ocp");
+    let c = ocp_dsl::compile_file(&path, &[]).unwrap();
+    let m = &c.model;
+    assert_eq!(m.info().path.len(), 16);
+    assert_eq!(m.info().path[4].name, "clear[2,1]");
+    let mut rng = Rng::new(11);
+    for _ in 0..200 {
+        let z = vec![
+            rng.range(0.0, 30.0),
+            rng.range(0.0, 30.0),
+            rng.range(-3.14, 3.14),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-0.5, 0.5),
+            rng.range(-53.0, 74.0),
+            rng.range(-53.0, 74.0),
+            rng.range(-53.0, 74.0),
+            rng.range(1.0, 500.0),
+            rng.range(0.0, 100.0),
+        ];
+        let mut out = vec![0.0; 22];
+        m.point(&z, &mut out);
+        let want = auv_reference(&z);
+        for (k, (a, b)) in out.iter().zip(&want).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                "output {k}: compiled {a}, by hand {b}"
+            );
+        }
+        // the objective is tf
+        let mut e = vec![0.0; 13];
+        e[12] = z[9];
+        let mut obj = vec![0.0; 1];
+        m.endpoint(&e, &mut obj);
+        assert_eq!(obj[0], z[9]);
+    }
+}

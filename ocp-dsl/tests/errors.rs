@@ -1,0 +1,135 @@
+//! One small bad file per diagnostic code (in `tests/errors/`). Each file
+//! states what it expects in its header:
+//!
+//! ```text
+//! # set: name=value            (optional --set overrides)
+//! # expect: CODE LINE:COL message text
+//! ```
+//!
+//! and the test asserts that a diagnostic with that code starts at that
+//! line and column and that its message contains the text.
+
+use ocp_dsl::{compile_str, Severity};
+use std::path::Path;
+
+struct Expect {
+    code: String,
+    line: usize,
+    col: usize,
+    message: String,
+}
+
+fn expectations(text: &str) -> (Vec<(String, f64)>, Vec<Expect>) {
+    let mut sets = Vec::new();
+    let mut ex = Vec::new();
+    for l in text.lines() {
+        if let Some(s) = l.strip_prefix("# set: ") {
+            let (k, v) = s.split_once('=').unwrap();
+            sets.push((k.trim().to_string(), v.trim().parse().unwrap()));
+        }
+        if let Some(s) = l.strip_prefix("# expect: ") {
+            let mut it = s.splitn(3, ' ');
+            let code = it.next().unwrap().to_string();
+            let (line, col) = it.next().unwrap().split_once(':').unwrap();
+            ex.push(Expect {
+                code,
+                line: line.parse().unwrap(),
+                col: col.parse().unwrap(),
+                message: it.next().unwrap_or("").to_string(),
+            });
+        }
+    }
+    (sets, ex)
+}
+
+#[test]
+fn every_bad_file_gives_its_diagnostic() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/errors");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ocp"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 55, "only {} error files", files.len());
+    let mut failures = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        let (sets, expects) = expectations(&text);
+        assert!(!expects.is_empty(), "{name} has no '# expect:' line");
+        let (diags, source) = match compile_str(&name, &text, &sets) {
+            Ok(c) => (c.warnings.clone(), c.source),
+            Err(e) => (
+                e.diagnostics().to_vec(),
+                ocp_dsl::SourceFile::new(&name, text.as_str()),
+            ),
+        };
+        for e in &expects {
+            let found = diags.iter().any(|d| {
+                let (l, c) = source.line_col(d.primary.span.start);
+                d.code == e.code && l == e.line && c == e.col && d.message.contains(&e.message)
+            });
+            if !found {
+                failures.push(format!(
+                    "{name}: expected {} at {}:{} '{}', got:\n{}",
+                    e.code,
+                    e.line,
+                    e.col,
+                    e.message,
+                    source.render_all(&diags)
+                ));
+            }
+            // a warning code must not stop compilation on its own
+            if e.code.starts_with('W') {
+                let errors: Vec<_> = diags
+                    .iter()
+                    .filter(|d| d.severity == Severity::Error)
+                    .collect();
+                if !errors.is_empty() {
+                    failures.push(format!(
+                        "{name}: a warning test also has errors:\n{}",
+                        source.render_all(&diags)
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}
+
+#[test]
+fn every_code_of_the_catalogue_has_a_file() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/errors");
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    let codes = [
+        "P001", "P002", "P003", "P004", "P005", "P006", "P007", "E001", "E002", "E003", "E004",
+        "E005", "E006", "E010", "E011", "E012", "E013", "E014", "E015", "E020", "E021", "E022",
+        "E023", "E024", "E025", "E026", "E027", "E028", "E029", "E030", "E031", "E040", "W041",
+        "E042", "E043", "E044", "W045", "W046", "E050", "W051", "E052", "E070", "E071", "E072",
+        "E073", "E074", "W080", "W081", "W082", "W083", "E084", "E090", "W091", "E092", "E095",
+        "E096", "E097", "E098",
+    ];
+    for c in codes {
+        assert!(
+            names.iter().any(|n| n.starts_with(c)),
+            "no test file for {c}"
+        );
+    }
+}
+
+#[test]
+fn all_errors_of_a_phase_are_collected() {
+    let text = "time t in [0, 1];\nstates { x; }\ncontrols { u; }\n\
+                dynamics { der(x) = u + a; }\npath { c: x + b <= 1; }\nminimize integral(u^2) + q;";
+    let e = compile_str("many.ocp", text, &[]).unwrap_err();
+    let codes: Vec<&str> = e.diagnostics().iter().map(|d| d.code).collect();
+    assert_eq!(
+        codes.iter().filter(|c| **c == "E001").count(),
+        3,
+        "{codes:?}"
+    );
+}
