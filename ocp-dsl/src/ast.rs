@@ -240,7 +240,7 @@ pub struct Constraint {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ConItem {
     For(Vec<Iter>, Vec<ConItem>, Span),
-    Constraint(Constraint),
+    Constraint(Box<Constraint>),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

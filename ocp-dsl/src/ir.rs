@@ -245,16 +245,14 @@ impl Ex {
         }
         // algebraic identities that are exact for every finite operand
         match (f, a.as_const(), b.as_const()) {
-            (BFn::Add, Some(z), _) if z == 0.0 => return b,
-            (BFn::Add | BFn::Sub, _, Some(z)) if z == 0.0 => return a,
-            (BFn::Sub, Some(z), _) if z == 0.0 => return Ex::un(UFn::Neg, b),
-            (BFn::Mul, Some(o), _) if o == 1.0 => return b,
-            (BFn::Mul | BFn::Div, _, Some(o)) if o == 1.0 => return a,
-            (BFn::Mul, Some(z), _) | (BFn::Mul, _, Some(z)) if z == 0.0 => {
-                return Ex::constant(0.0)
-            }
-            (BFn::Mul, Some(m), _) if m == -1.0 => return Ex::un(UFn::Neg, b),
-            (BFn::Mul, _, Some(m)) if m == -1.0 => return Ex::un(UFn::Neg, a),
+            (BFn::Add, Some(0.0), _) => return b,
+            (BFn::Add | BFn::Sub, _, Some(0.0)) => return a,
+            (BFn::Sub, Some(0.0), _) => return Ex::un(UFn::Neg, b),
+            (BFn::Mul, Some(1.0), _) => return b,
+            (BFn::Mul | BFn::Div, _, Some(1.0)) => return a,
+            (BFn::Mul, Some(0.0), _) | (BFn::Mul, _, Some(0.0)) => return Ex::constant(0.0),
+            (BFn::Mul, Some(-1.0), _) => return Ex::un(UFn::Neg, b),
+            (BFn::Mul, _, Some(-1.0)) => return Ex::un(UFn::Neg, a),
             _ => {}
         }
         let (ra, rb) = (a.range(), b.range());
@@ -326,24 +324,26 @@ impl Ex {
         )
     }
 
-    pub fn add(a: Ex, b: Ex) -> Ex {
-        Ex::bin(BFn::Add, a, b)
-    }
-    pub fn sub(a: Ex, b: Ex) -> Ex {
-        Ex::bin(BFn::Sub, a, b)
-    }
-    pub fn mul(a: Ex, b: Ex) -> Ex {
-        Ex::bin(BFn::Mul, a, b)
-    }
-    pub fn div(a: Ex, b: Ex) -> Ex {
-        Ex::bin(BFn::Div, a, b)
-    }
-
     /// True if the expression depends on an input.
     pub fn depends_on_inputs(&self) -> bool {
         self.var() > Variability::Constant
     }
 }
+
+macro_rules! ex_op {
+    ($tr:ident, $m:ident, $f:expr) => {
+        impl std::ops::$tr for Ex {
+            type Output = Ex;
+            fn $m(self, b: Ex) -> Ex {
+                Ex::bin($f, self, b)
+            }
+        }
+    };
+}
+ex_op!(Add, add, BFn::Add);
+ex_op!(Sub, sub, BFn::Sub);
+ex_op!(Mul, mul, BFn::Mul);
+ex_op!(Div, div, BFn::Div);
 
 pub fn eval_un(f: UFn, v: f64) -> f64 {
     match f {

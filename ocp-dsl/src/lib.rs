@@ -95,7 +95,7 @@ pub fn compile_str(
         .stack_size(256 << 20)
         .spawn(
             move || -> Result<(CompiledModel, Vec<Diagnostic>), Vec<Diagnostic>> {
-                let file = parser::parse_file(&text_owned).map_err(|d| vec![d])?;
+                let file = parser::parse_file(&text_owned).map_err(|d| vec![*d])?;
                 let (resolved, diags) = resolve::resolve(&file, &src2, &overrides);
                 match resolved {
                     Some(r) => Ok((CompiledModel::new(r), diags)),

@@ -9,7 +9,7 @@ use crate::compile::{compile, Tape};
 use crate::eval::Scalar;
 use crate::ir::Input;
 use crate::resolve::Resolved;
-use num_dual::{DualSVec64, HyperDualSVec64};
+use num_dual::{Dual2SVec64, DualSVec64, HyperDualSVec64};
 use ocp_core::problem::{GuessValues, OcpModel, ProblemInfo, SparsityPattern};
 use std::cell::RefCell;
 
@@ -23,6 +23,8 @@ pub struct Family {
     jac_inputs: Vec<usize>,
     /// Inputs that appear in a nonzero second derivative.
     hess_inputs: Vec<usize>,
+    /// Position of each input in `hess_inputs`.
+    hess_pos: Vec<usize>,
 }
 
 impl Family {
@@ -44,7 +46,12 @@ impl Family {
         hess_inputs.sort_unstable();
         hess_inputs.dedup();
         let n = tape.n_inputs;
+        let mut hess_pos = vec![usize::MAX; n];
+        for (p, &i) in hess_inputs.iter().enumerate() {
+            hess_pos[i] = p;
+        }
         Family {
+            hess_pos,
             jac: SparsityPattern::new(n_out, n, entries),
             hess: SparsityPattern::new(n, n, pairs),
             jac_inputs,
@@ -58,11 +65,17 @@ impl Family {
     }
 
     pub fn jacobian(&self, z: &[f64], values: &mut [f64]) {
-        match self.jac_inputs.len() {
-            0..=4 => self.jacobian_b::<4>(z, values),
-            5..=8 => self.jacobian_b::<8>(z, values),
-            _ => self.jacobian_b::<16>(z, values),
+        // the chunk width is the number of inputs that matter (up to 16),
+        // so that no lane is wasted
+        macro_rules! widths {
+            ($($n:literal)*) => {
+                match self.jac_inputs.len() {
+                    $($n => self.jacobian_b::<$n>(z, values),)*
+                    _ => self.jacobian_b::<16>(z, values),
+                }
+            };
         }
+        widths!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
     }
 
     fn jacobian_b<const B: usize>(&self, z: &[f64], values: &mut [f64]) {
@@ -96,9 +109,43 @@ impl Family {
         if self.hess_inputs.is_empty() {
             return;
         }
-        match self.hess_inputs.len() {
-            0..=4 => self.hessian_b::<4>(z, w, values),
-            _ => self.hessian_b::<8>(z, w, values),
+        macro_rules! widths {
+            ($($n:literal)*) => {
+                match self.hess_inputs.len() {
+                    $($n => self.hessian_dual2::<$n>(z, w, values),)*
+                    _ => self.hessian_b::<8>(z, w, values),
+                }
+            };
+        }
+        widths!(1 2 3 4 5 6 7 8)
+    }
+
+    fn active_outputs(&self, w: &[f64]) -> Vec<usize> {
+        (0..self.tape.outputs.len())
+            .filter(|&k| w[k] != 0.0 && !self.tape.hess_pairs[k].is_empty())
+            .collect()
+    }
+
+    /// All second derivatives in one pass with `Dual2SVec64<N>`, `N` the
+    /// number of inputs that enter nonlinearly.
+    fn hessian_dual2<const N: usize>(&self, z: &[f64], w: &[f64], values: &mut [f64]) {
+        let active = self.active_outputs(w);
+        if active.is_empty() {
+            return;
+        }
+        let mut inputs: Vec<Dual2SVec64<N>> = z.iter().map(|&v| Dual2SVec64::from_re(v)).collect();
+        for (p, &i) in self.hess_inputs.iter().enumerate() {
+            inputs[i] = Dual2SVec64::from_re(z[i]).derivative(p);
+        }
+        let mut regs: Vec<Dual2SVec64<N>> = Vec::new();
+        self.tape.eval(&inputs, &mut regs);
+        let mut s = Dual2SVec64::<N>::from_re(0.0);
+        for &k in &active {
+            s += regs[self.tape.outputs[k] as usize] * w[k];
+        }
+        let Some(m) = s.v2.0.as_ref() else { return };
+        for (e, &(i, j)) in self.hess.entries.iter().enumerate() {
+            values[e] = m[(self.hess_pos[i], self.hess_pos[j])];
         }
     }
 
@@ -110,9 +157,7 @@ impl Family {
             pos[i] = p;
         }
         let nb = self.hess_inputs.len().div_ceil(B);
-        let active: Vec<usize> = (0..self.tape.outputs.len())
-            .filter(|&k| w[k] != 0.0 && !self.tape.hess_pairs[k].is_empty())
-            .collect();
+        let active = self.active_outputs(w);
         if active.is_empty() {
             return;
         }
@@ -298,4 +343,5 @@ const _: fn() = || {
     is_scalar::<f64>();
     is_scalar::<DualSVec64<8>>();
     is_scalar::<HyperDualSVec64<8, 8>>();
+    is_scalar::<Dual2SVec64<8>>();
 };

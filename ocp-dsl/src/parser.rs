@@ -95,38 +95,38 @@ fn span_of(p: &Pair<Rule>) -> Span {
 
 /// Parses a whole file. On a syntax error, returns one diagnostic with a
 /// hint for the common slips (P001-P007) where one applies.
-pub fn parse_file(text: &str) -> Result<File, Diagnostic> {
+pub fn parse_file(text: &str) -> Result<File, Box<Diagnostic>> {
     if let Some(d) = check_nesting(text) {
-        return Err(d);
+        return Err(Box::new(d));
     }
     match OcpParser::parse(Rule::file, text) {
         Ok(mut pairs) => {
             let file = pairs.next().expect("file rule");
             Ok(build_file(file))
         }
-        Err(e) => Err(syntax_error(text, e)),
+        Err(e) => Err(Box::new(syntax_error(text, e))),
     }
 }
 
 /// Parses a single expression (used by tests and `--set`).
-pub fn parse_expr(text: &str) -> Result<Expr, Diagnostic> {
+pub fn parse_expr(text: &str) -> Result<Expr, Box<Diagnostic>> {
     if let Some(d) = check_nesting(text) {
-        return Err(d);
+        return Err(Box::new(d));
     }
     match OcpParser::parse(Rule::expr, text) {
         Ok(mut pairs) => {
             let p = pairs.next().expect("expr rule");
             if p.as_span().end() != text.trim_end().len() {
                 let at = p.as_span().end();
-                return Err(Diagnostic::error(
+                return Err(Box::new(Diagnostic::error(
                     "P000",
                     Span::new(at, at + 1),
                     "unexpected text after the expression",
-                ));
+                )));
             }
             Ok(build_expr(p))
         }
-        Err(e) => Err(syntax_error(text, e)),
+        Err(e) => Err(Box::new(syntax_error(text, e))),
     }
 }
 
@@ -817,14 +817,14 @@ fn con_item(p: Pair<Rule>) -> ConItem {
             let first = ex.next().unwrap();
             let second = ex.next().unwrap();
             let rest = ex.next().map(|e| (rels[1], e));
-            ConItem::Constraint(Constraint {
+            ConItem::Constraint(Box::new(Constraint {
                 label,
                 first,
                 rel1: rels[0],
                 second,
                 rest,
                 span,
-            })
+            }))
         }
     }
 }

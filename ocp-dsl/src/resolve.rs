@@ -12,6 +12,7 @@ use ocp_core::problem::{
     VariableInfo,
 };
 use std::collections::{HashMap, HashSet};
+use std::ops::{Add, Div, Mul, Sub};
 
 /// The unit of an expression: known, unknown (undeclared names) or a bare
 /// literal, which takes whatever dimension its context needs.
@@ -1007,14 +1008,16 @@ impl<'a> Resolver<'a> {
             }
             BinOp::Mul | BinOp::Div => {
                 let unit = match (a.unit, b.unit) {
-                    (U::Known(x), U::Known(y)) => {
-                        U::Known(if op == BinOp::Mul { x.mul(y) } else { x.div(y) })
-                    }
+                    (U::Known(x), U::Known(y)) => U::Known(if op == BinOp::Mul {
+                        x.times(y)
+                    } else {
+                        x.over(y)
+                    }),
                     (U::Known(x), U::Literal) => U::Known(x),
                     (U::Literal, U::Known(y)) => U::Known(if op == BinOp::Mul {
                         y
                     } else {
-                        Dim::NONE.div(y)
+                        Dim::NONE.over(y)
                     }),
                     (U::Literal, U::Literal) => U::Literal,
                     _ => U::Unknown,
@@ -2288,7 +2291,7 @@ impl<'a> Resolver<'a> {
         self.integrands.push(l.ex);
         self.integral_names.push(self.snippet(span));
         let unit = match (l.unit, self.time_unit) {
-            (U::Known(a), U::Known(t)) => U::Known(a.mul(t)),
+            (U::Known(a), U::Known(t)) => U::Known(a.times(t)),
             (U::Literal, U::Known(t)) => U::Known(t),
             _ => U::Unknown,
         };
@@ -2713,7 +2716,7 @@ impl<'a> Resolver<'a> {
                         self.walk_constraints(inner, &s, out);
                     }
                 }
-                ConItem::Constraint(c) => out.push((c, sc.clone())),
+                ConItem::Constraint(c) => out.push((&**c, sc.clone())),
             }
         }
     }
@@ -2881,17 +2884,17 @@ impl<'a> Resolver<'a> {
                 let Some(name) = self.label_name(c, &sc, block, counter) else {
                     continue;
                 };
-                if c.label.is_some() {
+                if let Some(label) = &c.label {
                     if let Some(prev) = labels.get(&name).copied() {
                         let line = self.line(prev);
                         self.err(
                             "E002",
-                            c.label.as_ref().unwrap().span,
+                            label.span,
                             format!("constraint '{name}' is already declared (line {line})"),
                         );
                         continue;
                     }
-                    labels.insert(name.clone(), c.label.as_ref().unwrap().span);
+                    labels.insert(name.clone(), label.span);
                 }
                 // a simple `x = value` at an end fixes that state
                 if let (Ctx::At(end), None, (Rel::Eq, _)) = (ctx, &c.rest, c.rel1) {
@@ -3363,7 +3366,7 @@ impl<'a> Resolver<'a> {
         let lhs_unit = match (mass_unit, self.states[state].unit, self.time_unit) {
             (m, U::Known(x), U::Known(t)) if m != U::Unknown => {
                 let m = m.known().unwrap_or(Dim::NONE);
-                Some(m.mul(x).div(t))
+                Some(m.times(x).over(t))
             }
             _ => None,
         };
@@ -3421,7 +3424,7 @@ impl<'a> Resolver<'a> {
             rhs
         };
         let unit = match (unit, mass_unit) {
-            (U::Known(a), U::Known(m)) => U::Known(a.div(m)),
+            (U::Known(a), U::Known(m)) => U::Known(a.over(m)),
             (u, U::Literal) => u,
             _ => U::Unknown,
         };

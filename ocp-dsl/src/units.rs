@@ -47,10 +47,10 @@ impl Ratio {
         }
         None
     }
-    fn add(self, o: Ratio) -> Ratio {
+    fn plus(self, o: Ratio) -> Ratio {
         Ratio::new(self.num * o.den + o.num * self.den, self.den * o.den)
     }
-    fn mul(self, o: Ratio) -> Ratio {
+    fn times(self, o: Ratio) -> Ratio {
         Ratio::new(self.num * o.num, self.den * o.den)
     }
 }
@@ -74,20 +74,20 @@ impl Dim {
     pub fn is_none(&self) -> bool {
         *self == Dim::NONE
     }
-    pub fn mul(self, o: Dim) -> Dim {
+    pub fn times(self, o: Dim) -> Dim {
         let mut r = self;
         for i in 0..7 {
-            r.0[i] = self.0[i].add(o.0[i]);
+            r.0[i] = self.0[i].plus(o.0[i]);
         }
         r
     }
-    pub fn div(self, o: Dim) -> Dim {
-        self.mul(o.pow(Ratio::int(-1)))
+    pub fn over(self, o: Dim) -> Dim {
+        self.times(o.pow(Ratio::int(-1)))
     }
     pub fn pow(self, q: Ratio) -> Dim {
         let mut r = self;
         for i in 0..7 {
-            r.0[i] = self.0[i].mul(q);
+            r.0[i] = self.0[i].times(q);
         }
         r
     }
@@ -239,8 +239,8 @@ pub fn eval_unit(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<Dim> {
                     None
                 }
             },
-            UnitExpr::Mul(a, b) => Some(go(a, diags)?.mul(go(b, diags)?)),
-            UnitExpr::Div(a, b) => Some(go(a, diags)?.div(go(b, diags)?)),
+            UnitExpr::Mul(a, b) => Some(go(a, diags)?.times(go(b, diags)?)),
+            UnitExpr::Div(a, b) => Some(go(a, diags)?.over(go(b, diags)?)),
             UnitExpr::Pow(a, n) => Some(go(a, diags)?.pow(Ratio::int(i64::from(*n)))),
         }
     }
@@ -258,10 +258,13 @@ mod tests {
         let s = unit_symbol("s").unwrap();
         assert_eq!(
             n,
-            unit_symbol("kg").unwrap().mul(m).div(s.pow(Ratio::int(2)))
+            unit_symbol("kg")
+                .unwrap()
+                .times(m)
+                .over(s.pow(Ratio::int(2)))
         );
         assert_eq!(n.to_string(), "kg·m/s² (= N)");
-        assert_eq!(m.div(s).to_string(), "m/s");
+        assert_eq!(m.over(s).to_string(), "m/s");
         assert_eq!(m.pow(Ratio::new(1, 2)).pow(Ratio::int(2)), m);
         assert_eq!(Ratio::approx(1.0 / 6.0), Some(Ratio::new(1, 6)));
         assert_eq!(Ratio::approx(0.1234567891), None);

@@ -21,6 +21,7 @@ fn sample(v: &VariableInfo, rng: &mut Rng) -> f64 {
 }
 
 type Eval<'a> = Box<dyn Fn(&[f64], &mut [f64]) + 'a>;
+type WeightedEval<'a> = &'a dyn Fn(&[f64], &[f64], &mut [f64]);
 
 /// Checks one function family at `z`: the Jacobian by central differences
 /// of the values, the Hessian of `w . out` by central differences of the Jacobian.
@@ -31,7 +32,7 @@ fn check_family(
     value: Eval,
     jac: Eval,
     jac_pattern: &ocp_core::problem::SparsityPattern,
-    hess: &dyn Fn(&[f64], &[f64], &mut [f64]),
+    hess: WeightedEval,
     hess_pattern: &ocp_core::problem::SparsityPattern,
     rng: &mut Rng,
 ) {
@@ -90,13 +91,41 @@ fn check_family(
     assert!(hess_pattern.entries.iter().all(|&(r, c)| r >= c));
 }
 
+/// A model wider than the evaluator's single-pass sizes: 12 states and 6
+/// controls that all enter nonlinearly (more than 16 Jacobian inputs and
+/// more than 8 Hessian inputs), so the chunked paths are exercised too.
+fn wide_model() -> String {
+    let n = 12;
+    let mut s = String::from("time t in [0, tf];\nvariables { tf in [1, 3]; }\nstates { ");
+    for i in 1..=n {
+        s.push_str(&format!("x{i} in [-2, 2]; "));
+    }
+    s.push_str("}\ncontrols { u1; u2; u3; u4; u5; u6; }\ndynamics {\n");
+    for i in 1..=n {
+        let j = i % n + 1;
+        let k = (i - 1) % 6 + 1;
+        s.push_str(&format!("  der(x{i}) = x{j}*sin(x{i}) + u{k}^2*x{i} + exp(0.1*t*x{j}) - atan2(x{i}, 1 + x{j}^2);\n"));
+    }
+    s.push_str("}\npath { for i in 1..6 { p[i]: -1 <= x1*x2 + u1*u2 - 0.1*i <= 5; } }\n");
+    s.push_str("boundary { b: x1(tf)*x2(t0) + hypot(x3(tf), x4(tf)) <= 3; }\n");
+    s.push_str(
+        "minimize tf*x5(tf)^2 + integral(u1^2 + u2*x6 + sqrt(1 + x7^2)) + x8(tf)*x9(tf)*x10(tf);\n",
+    );
+    s
+}
+
 #[test]
 fn jacobians_and_hessians_match_finite_differences_for_every_model() {
     let mut rng = Rng::new(7);
     let files = model_files();
     assert!(files.len() >= 3);
+    let wide = ocp_dsl::compile_str("wide.ocp", &wide_model(), &[]).unwrap();
+    let mut compiled: Vec<(String, ocp_dsl::Compiled)> = vec![("wide.ocp".into(), wide)];
     for f in files {
         let c = ocp_dsl::compile_file(&f, &[]).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        compiled.push((f.display().to_string(), c));
+    }
+    for (f, c) in &compiled {
         let m = &c.model;
         let info = m.info();
         let d = info.dims();
@@ -105,7 +134,7 @@ fn jacobians_and_hessians_match_finite_differences_for_every_model() {
             z.extend(info.controls.iter().map(|v| sample(v, &mut rng)));
             z.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
             z.push(rng.range(0.0, 1.0));
-            let name = format!("{} point family, trial {trial}", f.display());
+            let name = format!("{f} point family, trial {trial}");
             check_family(
                 &name,
                 &z,
@@ -121,7 +150,7 @@ fn jacobians_and_hessians_match_finite_differences_for_every_model() {
             e.extend(info.states.iter().map(|v| sample(v, &mut rng)));
             e.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
             e.extend((0..d.n_integral).map(|_| rng.range(-2.0, 2.0)));
-            let name = format!("{} endpoint family, trial {trial}", f.display());
+            let name = format!("{f} endpoint family, trial {trial}");
             check_family(
                 &name,
                 &e,
@@ -186,7 +215,7 @@ fn auv_compiled_values_equal_a_hand_written_evaluation() {
         let z = vec![
             rng.range(0.0, 30.0),
             rng.range(0.0, 30.0),
-            rng.range(-3.14, 3.14),
+            rng.range(-3.1, 3.1),
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),
             rng.range(-0.5, 0.5),
