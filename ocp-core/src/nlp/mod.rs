@@ -1,0 +1,106 @@
+//! The sparse nonlinear program the SQP solves:
+//!
+//! ```text
+//! min f(x)  s.t.  cl <= c(x) <= cu,  xl <= x <= xu
+//! ```
+//!
+//! The Jacobian is given as unique `(row, col)` triplets. The Hessian of the
+//! Lagrangian `sigma f + lambda' c` is given as a **sum of small dense
+//! elements**, each over a few variables (one per collocation node, plus
+//! one for the endpoint functions in a transcription), so that the SQP can
+//! convexify it element by element and the sum stays convex.
+
+mod dense;
+
+pub use dense::DenseNlp;
+
+/// A function evaluation that gave a non-finite value, with where it happened.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{function} is not finite ({value}) {place}")]
+pub struct EvalError {
+    /// What was evaluated, e.g. `dynamics der(vx)` or `objective`.
+    pub function: String,
+    /// Where, e.g. `at node 12 (t = 3.14)`.
+    pub place: String,
+    pub value: f64,
+}
+
+/// Which variables a Hessian element couples; its values are a dense,
+/// row-major `k x k` matrix with `k = indices.len()`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct HessianElement {
+    pub indices: Vec<usize>,
+}
+
+pub trait Nlp {
+    /// Number of variables.
+    fn n(&self) -> usize;
+    /// Number of constraints.
+    fn m(&self) -> usize;
+    fn variable_bounds(&self) -> (&[f64], &[f64]);
+    fn constraint_bounds(&self) -> (&[f64], &[f64]);
+    fn objective(&self, x: &[f64]) -> Result<f64, EvalError>;
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError>;
+    fn constraints(&self, x: &[f64], c: &mut [f64]) -> Result<(), EvalError>;
+    /// Unique `(row, col)` positions of the Jacobian's structural nonzeros.
+    fn jacobian_structure(&self) -> &[(usize, usize)];
+    fn jacobian(&self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError>;
+    fn hessian_elements(&self) -> &[HessianElement];
+    /// Dense values of every element of `sigma * Hess f + sum lambda_i Hess c_i`.
+    fn hessian(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        values: &mut [Vec<f64>],
+    ) -> Result<(), EvalError>;
+    /// A readable name of constraint `i`, e.g. `clear[2,3] at t = 31.4`.
+    fn constraint_name(&self, i: usize) -> String {
+        format!("c[{i}]")
+    }
+    fn variable_name(&self, j: usize) -> String {
+        format!("x[{j}]")
+    }
+}
+
+/// Returns an error naming the first non-finite entry.
+pub fn check_finite(
+    values: &[f64],
+    what: impl Fn(usize) -> (String, String),
+) -> Result<(), EvalError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => {
+            let (function, place) = what(i);
+            Err(EvalError {
+                function,
+                place,
+                value: values[i],
+            })
+        }
+    }
+}
+
+/// The dense Hessian (full, symmetric) from element values: for tests and
+/// small problems.
+pub fn dense_hessian(nlp: &dyn Nlp, values: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let n = nlp.n();
+    let mut h = vec![vec![0.0; n]; n];
+    for (el, v) in nlp.hessian_elements().iter().zip(values) {
+        let k = el.indices.len();
+        for a in 0..k {
+            for b in 0..k {
+                h[el.indices[a]][el.indices[b]] += v[a * k + b];
+            }
+        }
+    }
+    h
+}
+
+/// Fresh storage for the Hessian element values of an NLP.
+pub fn element_storage(nlp: &dyn Nlp) -> Vec<Vec<f64>> {
+    nlp.hessian_elements()
+        .iter()
+        .map(|e| vec![0.0; e.indices.len() * e.indices.len()])
+        .collect()
+}

@@ -1,0 +1,148 @@
+//! The solution between the nodes: on each interval the state is the
+//! Lagrange polynomial through its start point and LG points (the GPM's
+//! own approximation), the control the polynomial through the LG points.
+
+use super::gpm::Gpm;
+use super::legendre::{barycentric_weights, interpolate};
+use crate::nlp::Nlp;
+
+/// A transcribed solution, in unscaled values, that can be evaluated at any time.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Trajectory {
+    pub t0: f64,
+    pub tf: f64,
+    pub statics: Vec<f64>,
+    pub intervals: Vec<TrajectoryInterval>,
+    pub final_state: Vec<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrajectoryInterval {
+    /// Fractions of the horizon.
+    pub start: f64,
+    pub end: f64,
+    /// Local points: -1 then the LG points.
+    pub tau: Vec<f64>,
+    /// `states[j][c]` at `tau[j]`.
+    pub states: Vec<Vec<f64>>,
+    /// `controls[i][c]` at the LG point `tau[i + 1]`.
+    pub controls: Vec<Vec<f64>>,
+    #[serde(skip)]
+    state_bw: Vec<f64>,
+    #[serde(skip)]
+    control_bw: Vec<f64>,
+}
+
+impl Trajectory {
+    /// From a scaled NLP point of `gpm`.
+    pub fn from_nlp(gpm: &Gpm, x_scaled: &[f64]) -> Trajectory {
+        let x = gpm.unscale(x_scaled);
+        let l = &gpm.layout;
+        let (t0, tf) = gpm.time_span(&x);
+        let intervals = gpm
+            .mesh
+            .intervals
+            .iter()
+            .enumerate()
+            .map(|(k, iv)| {
+                let (lg, _, _) = gpm.interval_data(k);
+                let mut tau = vec![-1.0];
+                tau.extend_from_slice(lg);
+                let states = (0..tau.len())
+                    .map(|j| (0..l.nx).map(|c| x[l.state(k, j, c)]).collect())
+                    .collect();
+                let controls = (1..tau.len())
+                    .map(|i| (0..l.nu).map(|c| x[l.control(k, i, c)]).collect())
+                    .collect();
+                let mut t = TrajectoryInterval {
+                    start: iv.start,
+                    end: iv.end,
+                    tau,
+                    states,
+                    controls,
+                    state_bw: vec![],
+                    control_bw: vec![],
+                };
+                t.prepare();
+                t
+            })
+            .collect();
+        let _ = gpm.n();
+        Trajectory {
+            t0,
+            tf,
+            statics: (0..l.ns).map(|m| x[l.static_var(m)]).collect(),
+            intervals,
+            final_state: (0..l.nx).map(|c| x[l.final_state + c]).collect(),
+        }
+    }
+
+    /// Recomputes the interpolation weights (after deserializing).
+    pub fn prepare(&mut self) {
+        for iv in &mut self.intervals {
+            iv.prepare();
+        }
+    }
+
+    fn locate(&self, t: f64) -> (usize, f64) {
+        let frac = if self.tf > self.t0 {
+            (t - self.t0) / (self.tf - self.t0)
+        } else {
+            0.0
+        };
+        let frac = frac.clamp(0.0, 1.0);
+        let k = self
+            .intervals
+            .iter()
+            .position(|iv| frac <= iv.end)
+            .unwrap_or(self.intervals.len() - 1);
+        let iv = &self.intervals[k];
+        (k, 2.0 * (frac - iv.start) / (iv.end - iv.start) - 1.0)
+    }
+
+    /// The state at time `t`.
+    pub fn state_at(&self, t: f64) -> Vec<f64> {
+        let (k, tau) = self.locate(t);
+        let iv = &self.intervals[k];
+        let nx = iv.states[0].len();
+        (0..nx)
+            .map(|c| {
+                let v: Vec<f64> = iv.states.iter().map(|s| s[c]).collect();
+                interpolate(&iv.tau, &iv.state_bw, &v, tau)
+            })
+            .collect()
+    }
+
+    /// The control at time `t` (extrapolated beyond the first and last LG point).
+    pub fn control_at(&self, t: f64) -> Vec<f64> {
+        let (k, tau) = self.locate(t);
+        let iv = &self.intervals[k];
+        let nu = iv.controls.first().map(|c| c.len()).unwrap_or(0);
+        (0..nu)
+            .map(|c| {
+                let v: Vec<f64> = iv.controls.iter().map(|s| s[c]).collect();
+                interpolate(&iv.tau[1..], &iv.control_bw, &v, tau)
+            })
+            .collect()
+    }
+
+    /// Times of every node: interval starts and LG points, then tf.
+    pub fn node_times(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        for iv in &self.intervals {
+            for &tau in &iv.tau {
+                let frac = iv.start + (iv.end - iv.start) * (tau + 1.0) / 2.0;
+                v.push(self.t0 + (self.tf - self.t0) * frac);
+            }
+        }
+        v.push(self.tf);
+        v
+    }
+}
+
+impl TrajectoryInterval {
+    fn prepare(&mut self) {
+        self.state_bw = barycentric_weights(&self.tau);
+        self.control_bw = barycentric_weights(&self.tau[1..]);
+    }
+}

@@ -1,0 +1,336 @@
+//! Where each unknown and each constraint of the transcription lives in the
+//! NLP vectors.
+//!
+//! Variables, in order: for each interval `k`, its start state `X[k,0]`,
+//! then for each LG point `i = 1..N_k` the state `X[k,i]` and the control
+//! `U[k,i]`; then the final state `X_f`, the static variables and one
+//! variable per integral. Constraints: for each interval and LG point the
+//! `nx` defects and the path constraints; then per interval the `nx`
+//! quadrature rows tying its end to the next start (the last to `X_f`);
+//! then the integral rows and the boundary constraints.
+
+use super::mesh::Mesh;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub nx: usize,
+    pub nu: usize,
+    pub ns: usize,
+    pub nq: usize,
+    pub n_path: usize,
+    pub n_boundary: usize,
+    pub points: Vec<usize>,
+    interval_start: Vec<usize>,
+    pub final_state: usize,
+    pub statics: usize,
+    pub integrals: usize,
+    pub n: usize,
+    node_rows: Vec<usize>,
+    pub quadrature_rows: usize,
+    pub integral_rows: usize,
+    pub boundary_rows: usize,
+    pub m: usize,
+}
+
+/// What an NLP variable is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarLocation {
+    /// `node` 0 is the interval's start point, 1..=N its LG points.
+    State {
+        interval: usize,
+        node: usize,
+        component: usize,
+    },
+    Control {
+        interval: usize,
+        node: usize,
+        component: usize,
+    },
+    FinalState(usize),
+    Static(usize),
+    Integral(usize),
+}
+
+/// What an NLP constraint row is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowLocation {
+    Defect {
+        interval: usize,
+        node: usize,
+        component: usize,
+    },
+    Path {
+        interval: usize,
+        node: usize,
+        index: usize,
+    },
+    Quadrature {
+        interval: usize,
+        component: usize,
+    },
+    Integral(usize),
+    Boundary(usize),
+}
+
+impl Layout {
+    pub fn new(
+        mesh: &Mesh,
+        nx: usize,
+        nu: usize,
+        ns: usize,
+        nq: usize,
+        n_path: usize,
+        n_boundary: usize,
+    ) -> Layout {
+        let points: Vec<usize> = mesh.intervals.iter().map(|i| i.points).collect();
+        let mut interval_start = Vec::new();
+        let mut node_rows = Vec::new();
+        let (mut v, mut r) = (0, 0);
+        for &p in &points {
+            interval_start.push(v);
+            node_rows.push(r);
+            v += nx + p * (nx + nu);
+            r += p * (nx + n_path);
+        }
+        let final_state = v;
+        let statics = final_state + nx;
+        let integrals = statics + ns;
+        let n = integrals + nq;
+        let quadrature_rows = r;
+        let integral_rows = quadrature_rows + points.len() * nx;
+        let boundary_rows = integral_rows + nq;
+        Layout {
+            nx,
+            nu,
+            ns,
+            nq,
+            n_path,
+            n_boundary,
+            points,
+            interval_start,
+            final_state,
+            statics,
+            integrals,
+            n,
+            node_rows,
+            quadrature_rows,
+            integral_rows,
+            boundary_rows,
+            m: boundary_rows + n_boundary,
+        }
+    }
+
+    pub fn intervals(&self) -> usize {
+        self.points.len()
+    }
+
+    /// State `c` at point `j` of interval `k` (`j = 0` the start; `j = N_k + 1`
+    /// is the next interval's start, or the final state for the last).
+    pub fn state(&self, k: usize, j: usize, c: usize) -> usize {
+        if j == 0 {
+            self.interval_start[k] + c
+        } else if j == self.points[k] + 1 {
+            if k + 1 == self.points.len() {
+                self.final_state + c
+            } else {
+                self.interval_start[k + 1] + c
+            }
+        } else {
+            self.interval_start[k] + self.nx + (j - 1) * (self.nx + self.nu) + c
+        }
+    }
+
+    /// Control `c` at LG point `i` (1-based) of interval `k`.
+    pub fn control(&self, k: usize, i: usize, c: usize) -> usize {
+        self.interval_start[k] + self.nx + (i - 1) * (self.nx + self.nu) + self.nx + c
+    }
+
+    pub fn static_var(&self, m: usize) -> usize {
+        self.statics + m
+    }
+
+    pub fn integral(&self, j: usize) -> usize {
+        self.integrals + j
+    }
+
+    pub fn defect_row(&self, k: usize, i: usize, c: usize) -> usize {
+        self.node_rows[k] + (i - 1) * (self.nx + self.n_path) + c
+    }
+
+    pub fn path_row(&self, k: usize, i: usize, p: usize) -> usize {
+        self.node_rows[k] + (i - 1) * (self.nx + self.n_path) + self.nx + p
+    }
+
+    pub fn quadrature_row(&self, k: usize, c: usize) -> usize {
+        self.quadrature_rows + k * self.nx + c
+    }
+
+    pub fn integral_row(&self, j: usize) -> usize {
+        self.integral_rows + j
+    }
+
+    pub fn boundary_row(&self, b: usize) -> usize {
+        self.boundary_rows + b
+    }
+
+    /// The inverse of the index functions above.
+    pub fn locate_var(&self, v: usize) -> Option<VarLocation> {
+        if v >= self.n {
+            return None;
+        }
+        if v >= self.integrals {
+            return Some(VarLocation::Integral(v - self.integrals));
+        }
+        if v >= self.statics {
+            return Some(VarLocation::Static(v - self.statics));
+        }
+        if v >= self.final_state {
+            return Some(VarLocation::FinalState(v - self.final_state));
+        }
+        let k = self.interval_start.partition_point(|&s| s <= v) - 1;
+        let off = v - self.interval_start[k];
+        if off < self.nx {
+            return Some(VarLocation::State {
+                interval: k,
+                node: 0,
+                component: off,
+            });
+        }
+        let off = off - self.nx;
+        let node = off / (self.nx + self.nu) + 1;
+        let c = off % (self.nx + self.nu);
+        Some(if c < self.nx {
+            VarLocation::State {
+                interval: k,
+                node,
+                component: c,
+            }
+        } else {
+            VarLocation::Control {
+                interval: k,
+                node,
+                component: c - self.nx,
+            }
+        })
+    }
+
+    pub fn locate_row(&self, r: usize) -> Option<RowLocation> {
+        if r >= self.m {
+            return None;
+        }
+        if r >= self.boundary_rows {
+            return Some(RowLocation::Boundary(r - self.boundary_rows));
+        }
+        if r >= self.integral_rows {
+            return Some(RowLocation::Integral(r - self.integral_rows));
+        }
+        if r >= self.quadrature_rows {
+            let o = r - self.quadrature_rows;
+            return Some(RowLocation::Quadrature {
+                interval: o / self.nx,
+                component: o % self.nx,
+            });
+        }
+        let k = self.node_rows.partition_point(|&s| s <= r) - 1;
+        let off = r - self.node_rows[k];
+        let w = self.nx + self.n_path;
+        let node = off / w + 1;
+        let c = off % w;
+        Some(if c < self.nx {
+            RowLocation::Defect {
+                interval: k,
+                node,
+                component: c,
+            }
+        } else {
+            RowLocation::Path {
+                interval: k,
+                node,
+                index: c - self.nx,
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips() {
+        let mesh = Mesh::try_new(&[0.0, 0.3, 1.0], &[3, 5]).unwrap();
+        let l = Layout::new(&mesh, 2, 1, 1, 2, 3, 1);
+        let mut seen = vec![false; l.n];
+        for k in 0..2 {
+            for j in 0..=l.points[k] {
+                for c in 0..2 {
+                    let v = l.state(k, j, c);
+                    assert_eq!(
+                        l.locate_var(v),
+                        Some(VarLocation::State {
+                            interval: k,
+                            node: j,
+                            component: c
+                        })
+                    );
+                    seen[v] = true;
+                }
+            }
+            for i in 1..=l.points[k] {
+                let v = l.control(k, i, 0);
+                assert_eq!(
+                    l.locate_var(v),
+                    Some(VarLocation::Control {
+                        interval: k,
+                        node: i,
+                        component: 0
+                    })
+                );
+                seen[v] = true;
+                for c in 0..2 {
+                    assert_eq!(
+                        l.locate_row(l.defect_row(k, i, c)),
+                        Some(RowLocation::Defect {
+                            interval: k,
+                            node: i,
+                            component: c
+                        })
+                    );
+                }
+                for p in 0..3 {
+                    assert_eq!(
+                        l.locate_row(l.path_row(k, i, p)),
+                        Some(RowLocation::Path {
+                            interval: k,
+                            node: i,
+                            index: p
+                        })
+                    );
+                }
+            }
+            assert_eq!(
+                l.locate_row(l.quadrature_row(k, 1)),
+                Some(RowLocation::Quadrature {
+                    interval: k,
+                    component: 1
+                })
+            );
+        }
+        // the end of interval 0 is the start of interval 1; of the last, the final state
+        assert_eq!(l.state(0, 4, 1), l.state(1, 0, 1));
+        assert_eq!(l.state(1, 6, 0), l.final_state);
+        for c in 0..2 {
+            seen[l.final_state + c] = true;
+        }
+        seen[l.static_var(0)] = true;
+        seen[l.integral(0)] = true;
+        seen[l.integral(1)] = true;
+        assert!(seen.iter().all(|s| *s), "every variable has a place");
+        assert_eq!(l.n, 2 + 3 * 3 + 2 + 5 * 3 + 2 + 1 + 2);
+        assert_eq!(l.m, (3 + 5) * (2 + 3) + 2 * 2 + 2 + 1);
+        assert_eq!(
+            l.locate_row(l.boundary_row(0)),
+            Some(RowLocation::Boundary(0))
+        );
+    }
+}
