@@ -2,7 +2,10 @@
 //! transcription and the sparse SQP that solves it.
 pub mod nlp;
 pub mod problem;
+pub mod qp;
 pub mod seed;
+pub mod sparse;
+pub mod sqp;
 pub mod transcription;
 
 pub use problem::{OcpModel, ProblemInfo};

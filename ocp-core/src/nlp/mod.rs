@@ -61,6 +61,11 @@ pub trait Nlp {
     fn variable_name(&self, j: usize) -> String {
         format!("x[{j}]")
     }
+    /// The objective as the user sees it (unscaled, with the user's sign),
+    /// for logs.
+    fn objective_display(&self, f: f64) -> f64 {
+        f
+    }
 }
 
 /// Returns an error naming the first non-finite entry.

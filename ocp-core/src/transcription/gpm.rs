@@ -1053,6 +1053,14 @@ impl Nlp for Gpm<'_> {
             None => format!("row {r}"),
         }
     }
+    fn objective_display(&self, f: f64) -> f64 {
+        let v = f / self.obj_scale;
+        if self.model.info().sense == crate::problem::Sense::Maximize {
+            -v
+        } else {
+            v
+        }
+    }
     fn variable_name(&self, j: usize) -> String {
         let info = self.model.info();
         match self.layout.locate_var(j) {

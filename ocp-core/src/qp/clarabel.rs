@@ -1,0 +1,159 @@
+//! The default QP backend: Clarabel, an interior-point solver in pure Rust.
+
+use super::{QpData, QpSolution, QpSolver, QpStatus};
+use ::clarabel::algebra::CscMatrix;
+use ::clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+/// Clarabel with tight tolerances; its conic form is built from [`QpData`]
+/// (equalities as a zero cone, every finite inequality side as a
+/// nonnegative slack).
+#[derive(Clone, Debug)]
+pub struct ClarabelQp {
+    pub settings: DefaultSettings<f64>,
+}
+
+impl Default for ClarabelQp {
+    fn default() -> Self {
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: 200,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        };
+        ClarabelQp { settings }
+    }
+}
+
+/// Which side of which row a conic row stands for.
+#[derive(Clone, Copy)]
+enum Side {
+    Eq(usize),
+    Upper(usize),
+    Lower(usize),
+    VarUpper(usize),
+    VarLower(usize),
+}
+
+impl QpSolver for ClarabelQp {
+    fn name(&self) -> &'static str {
+        "clarabel"
+    }
+
+    fn solve(&mut self, qp: &QpData) -> QpSolution {
+        let (n, m) = (qp.n(), qp.m());
+        // rows of A, transposed for row access
+        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+        for c in 0..qp.a.ncols {
+            for k in qp.a.colptr[c]..qp.a.colptr[c + 1] {
+                rows[qp.a.rowval[k]].push((c, qp.a.nzval[k]));
+            }
+        }
+        let mut sides = Vec::new();
+        for i in 0..m {
+            if qp.l[i] == qp.u[i] {
+                sides.push(Side::Eq(i));
+            }
+        }
+        let n_eq = sides.len();
+        for i in 0..m {
+            if qp.l[i] != qp.u[i] {
+                if qp.u[i].is_finite() {
+                    sides.push(Side::Upper(i));
+                }
+                if qp.l[i].is_finite() {
+                    sides.push(Side::Lower(i));
+                }
+            }
+        }
+        for j in 0..n {
+            sides.push(Side::VarUpper(j));
+            sides.push(Side::VarLower(j));
+        }
+        let mut ti = Vec::new();
+        let mut tj = Vec::new();
+        let mut tv = Vec::new();
+        let mut b = Vec::with_capacity(sides.len());
+        for (r, s) in sides.iter().enumerate() {
+            match *s {
+                Side::Eq(i) | Side::Upper(i) => {
+                    for &(c, v) in &rows[i] {
+                        ti.push(r);
+                        tj.push(c);
+                        tv.push(v);
+                    }
+                    b.push(if matches!(s, Side::Eq(_)) { qp.l[i] } else { qp.u[i] });
+                }
+                Side::Lower(i) => {
+                    for &(c, v) in &rows[i] {
+                        ti.push(r);
+                        tj.push(c);
+                        tv.push(-v);
+                    }
+                    b.push(-qp.l[i]);
+                }
+                Side::VarUpper(j) => {
+                    ti.push(r);
+                    tj.push(j);
+                    tv.push(1.0);
+                    b.push(qp.ub[j]);
+                }
+                Side::VarLower(j) => {
+                    ti.push(r);
+                    tj.push(j);
+                    tv.push(-1.0);
+                    b.push(-qp.lb[j]);
+                }
+            }
+        }
+        if b.iter().any(|v| !v.is_finite()) || qp.q.iter().any(|v| !v.is_finite()) {
+            return QpSolution::failed(n, m, QpStatus::Failed);
+        }
+        let a = CscMatrix::new_from_triplets(sides.len(), n, ti, tj, tv);
+        let p = CscMatrix::new(n, n, qp.p.colptr.clone(), qp.p.rowval.clone(), qp.p.nzval.clone());
+        let mut cones = Vec::new();
+        if n_eq > 0 {
+            cones.push(SupportedConeT::ZeroConeT(n_eq));
+        }
+        if sides.len() > n_eq {
+            cones.push(SupportedConeT::NonnegativeConeT(sides.len() - n_eq));
+        }
+        let mut solver = match DefaultSolver::new(&p, qp.q, &a, &b, &cones, self.settings.clone()) {
+            Ok(s) => s,
+            Err(_) => return QpSolution::failed(n, m, QpStatus::Failed),
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::Inaccurate,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+            _ => QpStatus::Failed,
+        };
+        let mut y = vec![0.0; m];
+        let mut z = vec![0.0; n];
+        for (r, s) in sides.iter().enumerate() {
+            let v = sol.z[r];
+            match *s {
+                Side::Eq(i) | Side::Upper(i) => y[i] += v,
+                Side::Lower(i) => y[i] -= v,
+                Side::VarUpper(j) => z[j] += v,
+                Side::VarLower(j) => z[j] -= v,
+            }
+        }
+        let d = sol.x.clone();
+        if status.usable() && d.iter().any(|v| !v.is_finite()) {
+            return QpSolution::failed(n, m, QpStatus::Failed);
+        }
+        QpSolution {
+            status,
+            d,
+            y,
+            z,
+            iterations: sol.iterations as usize,
+        }
+    }
+}

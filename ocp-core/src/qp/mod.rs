@@ -1,0 +1,129 @@
+//! Convex quadratic programs and the [`QpSolver`] trait with its backends:
+//!
+//! ```text
+//! min 1/2 d'Pd + q'd   s.t.   l <= A d <= u,   lb <= d <= ub
+//! ```
+//!
+//! `P` holds the upper triangle of a positive semidefinite matrix; `l`, `u`
+//! may be infinite, `lb`, `ub` must be finite (the SQP always bounds its
+//! steps). Multipliers follow one sign convention for every backend: the
+//! KKT conditions are `P d + q + A'y + z = 0`, with `y_i > 0` (`z_j > 0`)
+//! when the upper side is active and `< 0` when the lower side is.
+
+mod clarabel;
+#[cfg(feature = "osqp")]
+mod osqp;
+
+pub use self::clarabel::ClarabelQp;
+#[cfg(feature = "osqp")]
+pub use self::osqp::OsqpQp;
+
+use crate::sparse::Csc;
+
+/// One QP instance.
+#[derive(Clone, Copy, Debug)]
+pub struct QpData<'a> {
+    pub p: &'a Csc,
+    pub q: &'a [f64],
+    pub a: &'a Csc,
+    pub l: &'a [f64],
+    pub u: &'a [f64],
+    pub lb: &'a [f64],
+    pub ub: &'a [f64],
+}
+
+impl QpData<'_> {
+    pub fn n(&self) -> usize {
+        self.q.len()
+    }
+    pub fn m(&self) -> usize {
+        self.l.len()
+    }
+    /// The objective at `d`.
+    pub fn objective(&self, d: &[f64]) -> f64 {
+        0.5 * self.p.sym_upper_quad(d) + self.q.iter().zip(d).map(|(a, b)| a * b).sum::<f64>()
+    }
+    /// Largest violation of the constraints and bounds at `d`.
+    pub fn violation(&self, d: &[f64]) -> f64 {
+        let mut ad = vec![0.0; self.m()];
+        self.a.mul_add(d, &mut ad);
+        let mut v: f64 = 0.0;
+        for i in 0..self.m() {
+            v = v.max(self.l[i] - ad[i]).max(ad[i] - self.u[i]);
+        }
+        for j in 0..self.n() {
+            v = v.max(self.lb[j] - d[j]).max(d[j] - self.ub[j]);
+        }
+        v.max(0.0)
+    }
+}
+
+/// How a QP solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum QpStatus {
+    Solved,
+    /// Solved to a reduced accuracy.
+    Inaccurate,
+    /// The constraints cannot all hold.
+    Infeasible,
+    MaxIterations,
+    /// The backend failed (numerical trouble, bad data).
+    Failed,
+}
+
+impl QpStatus {
+    /// True if the solution may be used as a step.
+    pub fn usable(self) -> bool {
+        matches!(self, QpStatus::Solved | QpStatus::Inaccurate)
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct QpSolution {
+    pub status: QpStatus,
+    pub d: Vec<f64>,
+    /// Multipliers of the rows of `A`.
+    pub y: Vec<f64>,
+    /// Multipliers of the bounds on `d`.
+    pub z: Vec<f64>,
+    pub iterations: usize,
+}
+
+impl QpSolution {
+    pub fn failed(n: usize, m: usize, status: QpStatus) -> QpSolution {
+        QpSolution {
+            status,
+            d: vec![0.0; n],
+            y: vec![0.0; m],
+            z: vec![0.0; n],
+            iterations: 0,
+        }
+    }
+}
+
+/// A convex QP solver. A backend may keep its factorization or workspace
+/// between calls when the sparsity pattern stays the same, and may use the
+/// previous solution as a warm start.
+pub trait QpSolver {
+    fn name(&self) -> &'static str;
+    fn solve(&mut self, qp: &QpData) -> QpSolution;
+}
+
+/// The available backends by name: `clarabel` always, `osqp` with the feature.
+pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
+    match name {
+        "clarabel" => Some(Box::new(ClarabelQp::default())),
+        #[cfg(feature = "osqp")]
+        "osqp" => Some(Box::new(OsqpQp::default())),
+        _ => None,
+    }
+}
+
+/// Names of the backends compiled in.
+pub fn backends() -> Vec<&'static str> {
+    let mut v = vec!["clarabel"];
+    if cfg!(feature = "osqp") {
+        v.push("osqp");
+    }
+    v
+}

@@ -1,0 +1,115 @@
+//! Compressed sparse column matrices with a fixed pattern whose values are
+//! refilled in place from triplet lists.
+
+use std::collections::HashMap;
+
+/// A CSC matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Csc {
+    pub nrows: usize,
+    pub ncols: usize,
+    pub colptr: Vec<usize>,
+    pub rowval: Vec<usize>,
+    pub nzval: Vec<f64>,
+}
+
+impl Csc {
+    /// `y += A x`.
+    pub fn mul_add(&self, x: &[f64], y: &mut [f64]) {
+        for c in 0..self.ncols {
+            let xc = x[c];
+            if xc == 0.0 {
+                continue;
+            }
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                y[self.rowval[k]] += self.nzval[k] * xc;
+            }
+        }
+    }
+    /// `y += A' x`.
+    pub fn tr_mul_add(&self, x: &[f64], y: &mut [f64]) {
+        for c in 0..self.ncols {
+            let mut s = 0.0;
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                s += self.nzval[k] * x[self.rowval[k]];
+            }
+            y[c] += s;
+        }
+    }
+    /// `x' A x` for a matrix holding the upper triangle of a symmetric one.
+    pub fn sym_upper_quad(&self, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for c in 0..self.ncols {
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                let r = self.rowval[k];
+                let v = self.nzval[k] * x[r] * x[c];
+                s += if r == c { v } else { 2.0 * v };
+            }
+        }
+        s
+    }
+    pub fn nnz(&self) -> usize {
+        self.rowval.len()
+    }
+}
+
+/// A pattern built once from a list of (possibly repeated) `(row, col)`
+/// entries; [`Assembler::fill`] sums values given in the same order.
+#[derive(Clone, Debug)]
+pub struct Assembler {
+    pub matrix: Csc,
+    slot: Vec<usize>,
+}
+
+impl Assembler {
+    pub fn new(nrows: usize, ncols: usize, entries: &[(usize, usize)]) -> Assembler {
+        let mut uniq: Vec<(usize, usize)> = entries.to_vec();
+        uniq.sort_unstable_by_key(|&(r, c)| (c, r));
+        uniq.dedup();
+        let pos: HashMap<(usize, usize), usize> = uniq.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        let mut colptr = vec![0; ncols + 1];
+        for &(_, c) in &uniq {
+            colptr[c + 1] += 1;
+        }
+        for c in 0..ncols {
+            colptr[c + 1] += colptr[c];
+        }
+        Assembler {
+            matrix: Csc {
+                nrows,
+                ncols,
+                colptr,
+                rowval: uniq.iter().map(|&(r, _)| r).collect(),
+                nzval: vec![0.0; uniq.len()],
+            },
+            slot: entries.iter().map(|p| pos[p]).collect(),
+        }
+    }
+
+    /// Sets the values: `values[k]` belongs to `entries[k]` of the constructor.
+    pub fn fill(&mut self, values: &[f64]) {
+        self.matrix.nzval.iter_mut().for_each(|v| *v = 0.0);
+        for (&s, &v) in self.slot.iter().zip(values) {
+            self.matrix.nzval[s] += v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assemble_and_multiply() {
+        let mut a = Assembler::new(2, 3, &[(0, 0), (1, 2), (0, 0), (1, 0)]);
+        a.fill(&[1.0, 2.0, 3.0, 4.0]);
+        let m = &a.matrix;
+        assert_eq!(m.colptr, vec![0, 2, 2, 3]);
+        let mut y = vec![0.0; 2];
+        m.mul_add(&[1.0, 5.0, 1.0], &mut y);
+        assert_eq!(y, vec![4.0, 6.0]);
+        let mut z = vec![0.0; 3];
+        m.tr_mul_add(&[1.0, 1.0], &mut z);
+        assert_eq!(z, vec![8.0, 0.0, 2.0]);
+    }
+}

@@ -1,0 +1,11 @@
+//! The sparse SQP: settings, status, Hessian handling and the driver.
+
+mod hessian;
+mod settings;
+mod solver;
+mod status;
+
+pub use hessian::{bfgs_update, convexify};
+pub use settings::{HessianMode, SettingsError, SqpSettings};
+pub use solver::{solve, SqpResult};
+pub use status::SqpStatus;

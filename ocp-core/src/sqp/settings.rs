@@ -1,0 +1,99 @@
+use serde::{Deserialize, Serialize};
+
+/// How the Hessian of the Lagrangian is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HessianMode {
+    /// Exact second derivatives, convexified element by element.
+    Exact,
+    /// A damped BFGS approximation per Hessian element.
+    Bfgs,
+}
+
+/// Settings of the SQP. Plain data; [`SqpSettings::validate`] checks them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SqpSettings {
+    /// Tolerance on the scaled dual infeasibility and complementarity (default 1e-6).
+    pub tol: f64,
+    /// Tolerance on the constraint violation of the scaled NLP (default 1e-6).
+    pub constr_tol: f64,
+    /// Iteration limit (default 300).
+    pub max_iter: usize,
+    /// Wall-clock limit in seconds (default 600).
+    pub time_limit: f64,
+    /// Exact or BFGS Hessian (default exact).
+    pub hessian: HessianMode,
+    /// Smallest eigenvalue kept when convexifying, relative to the largest
+    /// of each element (default 1e-8); an absolute floor of the same size applies.
+    pub min_eigenvalue: f64,
+    /// Initial step bound (infinity norm, scaled variables; default 1).
+    pub initial_step_bound: f64,
+    /// Penalty on constraint violation in the elastic QP (default 1e3,
+    /// raised when needed).
+    pub elastic_penalty: f64,
+    /// Print the iteration log (default true).
+    pub print: bool,
+    /// Armijo constant of the line search on the l1 merit (default 1e-4).
+    pub armijo: f64,
+    /// Iterations within 100 x tolerance that count as "acceptable" (default 10).
+    pub acceptable_iter: usize,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        SqpSettings {
+            tol: 1e-6,
+            constr_tol: 1e-6,
+            max_iter: 300,
+            time_limit: 600.0,
+            hessian: HessianMode::Exact,
+            min_eigenvalue: 1e-8,
+            initial_step_bound: 1.0,
+            elastic_penalty: 1e3,
+            print: true,
+            armijo: 1e-4,
+            acceptable_iter: 10,
+        }
+    }
+}
+
+/// A setting out of its range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("invalid SQP setting {name}: {reason}")]
+pub struct SettingsError {
+    pub name: &'static str,
+    pub reason: String,
+}
+
+impl SqpSettings {
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let pos = |name: &'static str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(SettingsError {
+                    name,
+                    reason: format!("must be a positive number, found {v}"),
+                })
+            }
+        };
+        pos("tol", self.tol)?;
+        pos("constr_tol", self.constr_tol)?;
+        pos("time_limit", self.time_limit)?;
+        pos("min_eigenvalue", self.min_eigenvalue)?;
+        pos("initial_step_bound", self.initial_step_bound)?;
+        pos("elastic_penalty", self.elastic_penalty)?;
+        if !(self.armijo > 0.0 && self.armijo < 0.5) {
+            return Err(SettingsError {
+                name: "armijo",
+                reason: format!("must be in (0, 0.5), found {}", self.armijo),
+            });
+        }
+        if self.max_iter == 0 {
+            return Err(SettingsError {
+                name: "max_iter",
+                reason: "must be at least 1".into(),
+            });
+        }
+        Ok(())
+    }
+}
