@@ -66,7 +66,8 @@ impl Assembler {
         let mut uniq: Vec<(usize, usize)> = entries.to_vec();
         uniq.sort_unstable_by_key(|&(r, c)| (c, r));
         uniq.dedup();
-        let pos: HashMap<(usize, usize), usize> = uniq.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        let pos: HashMap<(usize, usize), usize> =
+            uniq.iter().enumerate().map(|(i, &p)| (p, i)).collect();
         let mut colptr = vec![0; ncols + 1];
         for &(_, c) in &uniq {
             colptr[c + 1] += 1;

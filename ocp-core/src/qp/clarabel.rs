@@ -84,7 +84,11 @@ impl QpSolver for ClarabelQp {
                         tj.push(c);
                         tv.push(v);
                     }
-                    b.push(if matches!(s, Side::Eq(_)) { qp.l[i] } else { qp.u[i] });
+                    b.push(if matches!(s, Side::Eq(_)) {
+                        qp.l[i]
+                    } else {
+                        qp.u[i]
+                    });
                 }
                 Side::Lower(i) => {
                     for &(c, v) in &rows[i] {
@@ -112,7 +116,13 @@ impl QpSolver for ClarabelQp {
             return QpSolution::failed(n, m, QpStatus::Failed);
         }
         let a = CscMatrix::new_from_triplets(sides.len(), n, ti, tj, tv);
-        let p = CscMatrix::new(n, n, qp.p.colptr.clone(), qp.p.rowval.clone(), qp.p.nzval.clone());
+        let p = CscMatrix::new(
+            n,
+            n,
+            qp.p.colptr.clone(),
+            qp.p.rowval.clone(),
+            qp.p.nzval.clone(),
+        );
         let mut cones = Vec::new();
         if n_eq > 0 {
             cones.push(SupportedConeT::ZeroConeT(n_eq));
@@ -129,7 +139,9 @@ impl QpSolver for ClarabelQp {
         let status = match sol.status {
             SolverStatus::Solved => QpStatus::Solved,
             SolverStatus::AlmostSolved => QpStatus::Inaccurate,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::Infeasible
+            }
             SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
             _ => QpStatus::Failed,
         };

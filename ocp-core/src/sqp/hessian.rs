@@ -39,14 +39,22 @@ pub fn convexify(h: &mut [f64], k: usize, rel: f64) -> usize {
 /// Damped BFGS (Powell) update of a dense `k x k` approximation with step `s`
 /// and gradient difference `y`.
 pub fn bfgs_update(b: &mut [f64], k: usize, s: &[f64], y: &[f64]) {
-    let bs: Vec<f64> = (0..k).map(|i| (0..k).map(|j| b[i * k + j] * s[j]).sum()).collect();
+    let bs: Vec<f64> = (0..k)
+        .map(|i| (0..k).map(|j| b[i * k + j] * s[j]).sum())
+        .collect();
     let sbs: f64 = s.iter().zip(&bs).map(|(a, c)| a * c).sum();
     let sy: f64 = s.iter().zip(y).map(|(a, c)| a * c).sum();
     if sbs <= 1e-16 {
         return;
     }
-    let theta = if sy >= 0.2 * sbs { 1.0 } else { 0.8 * sbs / (sbs - sy) };
-    let r: Vec<f64> = (0..k).map(|i| theta * y[i] + (1.0 - theta) * bs[i]).collect();
+    let theta = if sy >= 0.2 * sbs {
+        1.0
+    } else {
+        0.8 * sbs / (sbs - sy)
+    };
+    let r: Vec<f64> = (0..k)
+        .map(|i| theta * y[i] + (1.0 - theta) * bs[i])
+        .collect();
     let sr: f64 = s.iter().zip(&r).map(|(a, c)| a * c).sum();
     if sr <= 1e-16 {
         return;
@@ -94,7 +102,11 @@ impl HessianAssembly {
             for (ia, &a) in el.indices.iter().enumerate() {
                 for (ib, &b) in el.indices.iter().enumerate() {
                     if a <= b {
-                        self.buf.push(if a == b { v[ia * k + ib] } else { 0.5 * (v[ia * k + ib] + v[ib * k + ia]) });
+                        self.buf.push(if a == b {
+                            v[ia * k + ib]
+                        } else {
+                            0.5 * (v[ia * k + ib] + v[ib * k + ia])
+                        });
                     }
                 }
             }

@@ -102,7 +102,12 @@ impl Log {
 }
 
 /// Solves the NLP from `x0` with the given QP backend.
-pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpSolver) -> SqpResult {
+pub fn solve(
+    nlp: &dyn Nlp,
+    x0: &[f64],
+    settings: &SqpSettings,
+    qp: &mut dyn QpSolver,
+) -> SqpResult {
     let start = Instant::now();
     let log = Log {
         on: settings.print,
@@ -144,7 +149,10 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
     };
     let x: Vec<f64> = (0..n).map(|j| x0[j].max(xl[j]).min(xu[j])).collect();
     if let Some(j) = x.iter().position(|v| !v.is_finite()) {
-        result.message = Some(format!("the initial point is not finite at {}", nlp.variable_name(j)));
+        result.message = Some(format!(
+            "the initial point is not finite at {}",
+            nlp.variable_name(j)
+        ));
         return result;
     }
     let eval = |x: Vec<f64>| -> Result<Point, EvalError> {
@@ -173,7 +181,10 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
         indices: (0..n).collect(),
     }];
     let elements: &[HessianElement] = if bfgs { &all } else { nlp.hessian_elements() };
-    let mut hvals: Vec<Vec<f64>> = elements.iter().map(|e| vec![0.0; e.indices.len().pow(2)]).collect();
+    let mut hvals: Vec<Vec<f64>> = elements
+        .iter()
+        .map(|e| vec![0.0; e.indices.len().pow(2)])
+        .collect();
     if bfgs {
         for j in 0..n {
             hvals[0][j * n + j] = 1.0;
@@ -217,7 +228,8 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
         }
         let dual: Vec<f64> = r.iter().zip(&zb).map(|(a, b)| a + b).collect();
         let smax = 100.0;
-        let sd = ((lambda.iter().map(|v| v.abs()).sum::<f64>() + zb.iter().map(|v| v.abs()).sum::<f64>())
+        let sd = ((lambda.iter().map(|v| v.abs()).sum::<f64>()
+            + zb.iter().map(|v| v.abs()).sum::<f64>())
             / (n + m).max(1) as f64)
             .max(smax)
             / smax;
@@ -256,7 +268,12 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
             log.start.elapsed().as_secs_f64()
         ));
         flags.clear();
-        let done = |status: SqpStatus, mut result: SqpResult, x: Vec<f64>, f: f64, lam: &[f64], z: &[f64]| {
+        let done = |status: SqpStatus,
+                    mut result: SqpResult,
+                    x: Vec<f64>,
+                    f: f64,
+                    lam: &[f64],
+                    z: &[f64]| {
             result.status = status;
             result.x = x;
             result.objective = f;
@@ -269,28 +286,62 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
             let r = done(SqpStatus::Solved, result, cur.x, cur.f, &lambda, &zb);
             return finish(nlp, r, &cl, &cu, &log);
         }
-        if pr <= 100.0 * settings.constr_tol && du <= 100.0 * settings.tol && comp <= 100.0 * settings.tol {
+        if pr <= 100.0 * settings.constr_tol
+            && du <= 100.0 * settings.tol
+            && comp <= 100.0 * settings.tol
+        {
             acceptable += 1;
             if acceptable >= settings.acceptable_iter {
-                let r = done(SqpStatus::SolvedAcceptable, result, cur.x, cur.f, &lambda, &zb);
+                let r = done(
+                    SqpStatus::SolvedAcceptable,
+                    result,
+                    cur.x,
+                    cur.f,
+                    &lambda,
+                    &zb,
+                );
                 return finish(nlp, r, &cl, &cu, &log);
             }
         } else {
             acceptable = 0;
         }
         if iter == settings.max_iter {
-            let r = done_best(SqpStatus::MaxIterations, result, &best, cur, &lambda, &zb, start);
+            let r = done_best(
+                SqpStatus::MaxIterations,
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
             return finish(nlp, r, &cl, &cu, &log);
         }
         if start.elapsed().as_secs_f64() > settings.time_limit {
-            let r = done_best(SqpStatus::TimeLimit, result, &best, cur, &lambda, &zb, start);
+            let r = done_best(
+                SqpStatus::TimeLimit,
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
             return finish(nlp, r, &cl, &cu, &log);
         }
 
         // --- the QP's Hessian
         if !bfgs {
             if let Err(e) = nlp.hessian(&cur.x, 1.0, &lambda, &mut hvals) {
-                let mut r = done_best(SqpStatus::NumericalError, result, &best, cur, &lambda, &zb, start);
+                let mut r = done_best(
+                    SqpStatus::NumericalError,
+                    result,
+                    &best,
+                    cur,
+                    &lambda,
+                    &zb,
+                    start,
+                );
                 r.message = Some(e.to_string());
                 return finish(nlp, r, &cl, &cu, &log);
             }
@@ -323,7 +374,10 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
                 sol = Some((s, false));
                 break;
             }
-            if s.status == QpStatus::Infeasible || s.status == QpStatus::MaxIterations || s.status == QpStatus::Failed {
+            if s.status == QpStatus::Infeasible
+                || s.status == QpStatus::MaxIterations
+                || s.status == QpStatus::Failed
+            {
                 // elastic QP: always feasible
                 let el = Elastic::new(&hess.assembler.matrix, &jac.matrix);
                 let mut q = g.clone();
@@ -384,7 +438,15 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
             infeasible_steps += 1;
             rho = (rho * 10.0).min(1e10);
             if infeasible_steps >= 3 {
-                let mut r = done_best(SqpStatus::LocallyInfeasible, result, &best, cur, &lambda, &zb, start);
+                let mut r = done_best(
+                    SqpStatus::LocallyInfeasible,
+                    result,
+                    &best,
+                    cur,
+                    &lambda,
+                    &zb,
+                    start,
+                );
                 r.message = Some("the linearized constraints are inconsistent and no step reduces their violation".into());
                 return finish(nlp, r, &cl, &cu, &log);
             }
@@ -399,7 +461,9 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
         let mut accepted: Option<(Point, f64, Vec<f64>)> = None;
         let mut soc_tried = false;
         while alpha * dn > 1e-16 * (1.0 + norm_inf(&cur.x)) && alpha > 1e-10 {
-            let xt: Vec<f64> = (0..n).map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j])).collect();
+            let xt: Vec<f64> = (0..n)
+                .map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j]))
+                .collect();
             if let Ok(p) = eval(xt) {
                 let (th, _) = violation(&p.c, &cl, &cu);
                 let phi = p.f + nu * th;
@@ -431,7 +495,9 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
                     let s2 = qp.solve(&data);
                     result.qp_iterations += s2.iterations;
                     if s2.status.usable() {
-                        let xs: Vec<f64> = (0..n).map(|j| (cur.x[j] + s2.d[j]).max(xl[j]).min(xu[j])).collect();
+                        let xs: Vec<f64> = (0..n)
+                            .map(|j| (cur.x[j] + s2.d[j]).max(xl[j]).min(xu[j]))
+                            .collect();
                         if let Ok(ps) = eval(xs) {
                             let (ths, _) = violation(&ps.c, &cl, &cu);
                             if ps.f + nu * ths <= phi0 - settings.armijo * pred.max(0.0) {
@@ -449,7 +515,9 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
             ls_failures += 1;
             if ls_failures >= 4 || dn < 1e-14 {
                 // no progress possible: acceptable if the KKT conditions nearly hold
-                let near = pr <= 100.0 * settings.constr_tol && du <= 100.0 * settings.tol && comp <= 100.0 * settings.tol;
+                let near = pr <= 100.0 * settings.constr_tol
+                    && du <= 100.0 * settings.tol
+                    && comp <= 100.0 * settings.tol;
                 if near {
                     let mut r = result;
                     r.status = SqpStatus::SolvedAcceptable;
@@ -460,7 +528,15 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
                     r.seconds = start.elapsed().as_secs_f64();
                     return finish(nlp, r, &cl, &cu, &log);
                 }
-                let r = done_best(SqpStatus::LineSearchFailed, result, &best, cur, &lambda, &zb, start);
+                let r = done_best(
+                    SqpStatus::LineSearchFailed,
+                    result,
+                    &best,
+                    cur,
+                    &lambda,
+                    &zb,
+                    start,
+                );
                 return finish(nlp, r, &cl, &cu, &log);
             }
             delta = (0.1 * dn).max(1e-10);
@@ -488,12 +564,28 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
         };
         cur = next;
         if let Err(e) = nlp.gradient(&cur.x, &mut g) {
-            let mut r = done_best(SqpStatus::NumericalError, result, &best, cur, &lambda, &zb, start);
+            let mut r = done_best(
+                SqpStatus::NumericalError,
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
             r.message = Some(e.to_string());
             return finish(nlp, r, &cl, &cu, &log);
         }
         if let Err(e) = nlp.jacobian(&cur.x, &mut jv) {
-            let mut r = done_best(SqpStatus::NumericalError, result, &best, cur, &lambda, &zb, start);
+            let mut r = done_best(
+                SqpStatus::NumericalError,
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
             r.message = Some(e.to_string());
             return finish(nlp, r, &cl, &cu, &log);
         }
@@ -502,7 +594,9 @@ pub fn solve(nlp: &dyn Nlp, x0: &[f64], settings: &SqpSettings, qp: &mut dyn QpS
         if bfgs && sn > 1e-8 * (1.0 + norm_inf(&cur.x)) {
             let mut jt = vec![0.0; n];
             jac.matrix.tr_mul_add(&lambda, &mut jt);
-            let y: Vec<f64> = (0..n).map(|j| g[j] + jt[j] - g_old[j] - jt_old[j]).collect();
+            let y: Vec<f64> = (0..n)
+                .map(|j| g[j] + jt[j] - g_old[j] - jt_old[j])
+                .collect();
             bfgs_update(&mut hvals[0], n, &step, &y);
         }
     }
@@ -545,7 +639,11 @@ fn finish(nlp: &dyn Nlp, mut r: SqpResult, cl: &[f64], cu: &[f64], log: &Log) ->
             .collect();
         v.sort_by(|a, b| b.1.total_cmp(&a.1));
         r.primal_infeasibility = v.first().map(|x| x.1).unwrap_or(0.0);
-        r.worst_constraints = v.iter().take(5).map(|&(i, x)| (nlp.constraint_name(i), x)).collect();
+        r.worst_constraints = v
+            .iter()
+            .take(5)
+            .map(|&(i, x)| (nlp.constraint_name(i), x))
+            .collect();
     }
     log.line(&format!(
         "SQP: {} ({}) after {} iterations, {:.3} s",

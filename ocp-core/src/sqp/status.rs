@@ -31,7 +31,9 @@ impl SqpStatus {
             SqpStatus::SolvedAcceptable => "solved to an acceptable level (100 x the tolerances)",
             SqpStatus::MaxIterations => "stopped at the iteration limit",
             SqpStatus::TimeLimit => "stopped at the time limit",
-            SqpStatus::LocallyInfeasible => "the constraints could not be satisfied (locally infeasible)",
+            SqpStatus::LocallyInfeasible => {
+                "the constraints could not be satisfied (locally infeasible)"
+            }
             SqpStatus::LineSearchFailed => "no step decreased the merit function",
             SqpStatus::QpFailed => "the QP subproblem could not be solved",
             SqpStatus::NumericalError => "a function value was not finite",

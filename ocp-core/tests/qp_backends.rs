@@ -1,0 +1,158 @@
+//! The QP backends on QPs with known solutions, and against each other.
+
+use ocp_core::qp::{backend, backends, QpData, QpStatus};
+use ocp_core::sparse::Assembler;
+
+fn dense_to_csc(rows: usize, cols: usize, m: &[f64], upper_only: bool) -> ocp_core::sparse::Csc {
+    let mut e = Vec::new();
+    let mut v = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            if m[r * cols + c] != 0.0 && (!upper_only || r <= c) {
+                e.push((r, c));
+                v.push(m[r * cols + c]);
+            }
+        }
+    }
+    let mut a = Assembler::new(rows, cols, &e);
+    a.fill(&v);
+    a.matrix
+}
+
+#[test]
+fn known_solution_with_equalities_inequalities_and_bounds() {
+    // min (d1-1)^2 + (d2-2)^2  s.t. d1 + d2 = 1, d1 - d2 <= 0.5, -10 <= d <= 10
+    // KKT: (1, 2) projected on d1 + d2 = 1 is d = (0, 1); d1 - d2 = -1 <= 0.5 is inactive
+    let p = dense_to_csc(2, 2, &[2.0, 0.0, 0.0, 2.0], true);
+    let a = dense_to_csc(2, 2, &[1.0, 1.0, 1.0, -1.0], false);
+    for name in backends() {
+        let mut qp = backend(name).unwrap();
+        let s = qp.solve(&QpData {
+            p: &p,
+            q: &[-2.0, -4.0],
+            a: &a,
+            l: &[1.0, f64::NEG_INFINITY],
+            u: &[1.0, 0.5],
+            lb: &[-10.0, -10.0],
+            ub: &[10.0, 10.0],
+        });
+        assert_eq!(s.status, QpStatus::Solved, "{name}");
+        assert!(
+            s.d[0].abs() < 1e-7 && (s.d[1] - 1.0).abs() < 1e-7,
+            "{name}: {:?}",
+            s.d
+        );
+        // P d + q + A'y = 0: (-2, -2) + y_1 (1, 1) = 0, so y_1 = 2
+        assert!(
+            (s.y[0] - 2.0).abs() < 1e-6 && s.y[1].abs() < 1e-6,
+            "{name}: {:?}",
+            s.y
+        );
+    }
+}
+
+#[test]
+fn active_bound_has_the_right_multiplier_sign() {
+    // min -d  s.t. d <= 2 (bound): z = +1 at the upper bound
+    let p = dense_to_csc(1, 1, &[0.0], true);
+    let a = dense_to_csc(0, 1, &[], false);
+    for name in backends() {
+        let s = backend(name).unwrap().solve(&QpData {
+            p: &p,
+            q: &[-1.0],
+            a: &a,
+            l: &[],
+            u: &[],
+            lb: &[-5.0],
+            ub: &[2.0],
+        });
+        assert!(s.status.usable(), "{name}: {:?}", s.status);
+        assert!((s.d[0] - 2.0).abs() < 1e-6, "{name}: {:?}", s.d);
+        assert!((s.z[0] - 1.0).abs() < 1e-6, "{name}: z {:?}", s.z);
+    }
+}
+
+#[test]
+fn infeasible_qp_is_reported() {
+    let p = dense_to_csc(1, 1, &[1.0], true);
+    let a = dense_to_csc(2, 1, &[1.0, 1.0], false);
+    for name in backends() {
+        let s = backend(name).unwrap().solve(&QpData {
+            p: &p,
+            q: &[0.0],
+            a: &a,
+            l: &[1.0, f64::NEG_INFINITY],
+            u: &[f64::INFINITY, 0.0],
+            lb: &[-5.0],
+            ub: &[5.0],
+        });
+        assert_eq!(s.status, QpStatus::Infeasible, "{name}");
+    }
+}
+
+#[test]
+fn backends_agree_on_random_qps() {
+    let names = backends();
+    let mut seed = 42u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % 20001) as f64 / 10000.0 - 1.0
+    };
+    for trial in 0..20 {
+        let n = 6 + trial % 5;
+        let m = 4;
+        // P = B'B + 0.1 I (convex)
+        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+        let mut pd = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
+                    + if i == j { 0.1 } else { 0.0 };
+            }
+        }
+        let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+        let p = dense_to_csc(n, n, &pd, true);
+        let a = dense_to_csc(m, n, &ad, false);
+        let q: Vec<f64> = (0..n).map(|_| rnd()).collect();
+        let l = vec![-0.3, 0.1, f64::NEG_INFINITY, -0.2];
+        let u = vec![0.3, 0.1, 0.4, f64::INFINITY];
+        let lb = vec![-1.0; n];
+        let ub = vec![1.0; n];
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            l: &l,
+            u: &u,
+            lb: &lb,
+            ub: &ub,
+        };
+        let sols: Vec<_> = names
+            .iter()
+            .map(|nm| backend(nm).unwrap().solve(&data))
+            .collect();
+        for (nm, s) in names.iter().zip(&sols) {
+            assert!(s.status.usable(), "trial {trial} {nm}: {:?}", s.status);
+            assert!(
+                data.violation(&s.d) < 1e-6,
+                "trial {trial} {nm}: violation {}",
+                data.violation(&s.d)
+            );
+        }
+        for w in sols.windows(2) {
+            let diff = w[0]
+                .d
+                .iter()
+                .zip(&w[1].d)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let fo = (data.objective(&w[0].d) - data.objective(&w[1].d)).abs();
+            assert!(
+                diff < 1e-5 && fo < 1e-7,
+                "trial {trial}: solutions differ by {diff}, objectives by {fo}"
+            );
+        }
+    }
+}
