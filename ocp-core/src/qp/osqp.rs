@@ -9,11 +9,14 @@ use std::borrow::Cow;
 /// OSQP's stand-in for infinity.
 const INFTY: f64 = 1e30;
 
+/// (n, m, P column pointers and rows, A column pointers and rows).
+type PatternKey = (usize, usize, Vec<usize>, Vec<usize>, Vec<usize>, Vec<usize>);
+
 pub struct OsqpQp {
     pub settings: Settings,
     problem: Option<Problem>,
-    /// (n, m, P pattern, A pattern) of the problem set up.
-    key: Option<(usize, usize, Vec<usize>, Vec<usize>, Vec<usize>, Vec<usize>)>,
+    /// The sparsity of the problem set up.
+    key: Option<PatternKey>,
 }
 
 impl Default for OsqpQp {
@@ -88,8 +91,8 @@ impl QpSolver for OsqpQp {
         );
         let p = csc(n, n, &qp.p.colptr, &qp.p.rowval, &qp.p.nzval);
         let a = csc(m + n, n, &colptr, &rowval, &nzval);
-        if self.key.as_ref() == Some(&key) && self.problem.is_some() {
-            let prob = self.problem.as_mut().unwrap();
+        let reuse = self.key.as_ref() == Some(&key);
+        if let (true, Some(prob)) = (reuse, self.problem.as_mut()) {
             prob.update_P(p);
             prob.update_A(a);
             prob.update_lin_cost(qp.q);
@@ -107,7 +110,9 @@ impl QpSolver for OsqpQp {
                 }
             }
         }
-        let prob = self.problem.as_mut().unwrap();
+        let Some(prob) = self.problem.as_mut() else {
+            return QpSolution::failed(n, m, QpStatus::Failed);
+        };
         let status = prob.solve();
         let (st, sol) = match &status {
             Status::Solved(s) => (QpStatus::Solved, Some(s)),

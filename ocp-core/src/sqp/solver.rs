@@ -249,7 +249,11 @@ pub fn solve(
             Some((bt, bf, _, _)) => {
                 let feas = pr <= settings.constr_tol;
                 let bfeas = *bt <= settings.constr_tol;
-                (feas && (!bfeas || cur.f < *bf)) || (!feas && !bfeas && pr < *bt)
+                if feas {
+                    !bfeas || cur.f < *bf
+                } else {
+                    !bfeas && pr < *bt
+                }
             }
         };
         if better {
