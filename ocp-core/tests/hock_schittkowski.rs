@@ -308,7 +308,7 @@ fn to_nlp(p: &Hs) -> DenseNlp {
         p.x0.clone(),
         (p.xl.clone(), p.xu.clone()),
         (p.cl.clone(), p.cu.clone()),
-        Box::new(move |x| f0(x)),
+        Box::new(f0),
         Box::new(grad),
         Box::new(move |x, c| c.copy_from_slice(&c0(x))),
         Box::new(jac),
