@@ -4,6 +4,7 @@ pub mod nlp;
 pub mod problem;
 pub mod qp;
 pub mod seed;
+pub mod solve;
 pub mod sparse;
 pub mod sqp;
 pub mod transcription;

@@ -2,6 +2,7 @@
 
 mod args;
 mod check;
+mod solve;
 
 pub use args::Args;
 
@@ -11,6 +12,7 @@ pub fn run(argv: Vec<String>) -> i32 {
     let cmd = args.next_positional();
     let r = match cmd.as_deref() {
         Some("check") => check::run(&mut args),
+        Some("solve") => solve::run(&mut args),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{USAGE}");
             Ok(0)
@@ -36,4 +38,8 @@ usage: ocp <command> [options]
 commands:
   check FILE [--set name=value]... [--deny-warnings]
         parse and check a model file; print a summary, or the diagnostics
+  solve FILE [--guess linear|spline] [--nodes N] [--set name=value]...
+             [--solver key=value]... [--json] [--quiet]
+        solve the problem; exit 0 when solved, 3 when the solver stopped
+        without a solution, 1 for an invalid model, 2 for a bad command line
 ";

@@ -24,11 +24,12 @@ impl Default for OsqpQp {
         OsqpQp {
             settings: Settings::default()
                 .verbose(false)
-                .eps_abs(1e-9)
-                .eps_rel(1e-9)
-                .eps_prim_inf(1e-9)
-                .eps_dual_inf(1e-9)
-                .max_iter(50_000)
+                .eps_abs(1e-7)
+                .eps_rel(1e-7)
+                .eps_prim_inf(1e-8)
+                .eps_dual_inf(1e-8)
+                .max_iter(10_000)
+                .adaptive_rho(true)
                 .polish(true)
                 .polish_refine_iter(10)
                 .warm_start(true),

@@ -50,6 +50,19 @@ fn midpoint_or_zero(var: &VariableInfo) -> f64 {
 /// * a control: 0 clipped into its bounds;
 /// * a static variable: the midpoint of its bounds.
 pub fn default_guess(model: &dyn OcpModel) -> InitialGuess<'_> {
+    guess_with_profile(model, |tau| tau)
+}
+
+/// The `spline` guess: as [`default_guess`], but a state fixed at both ends
+/// follows the clamped cubic `a + (b - a)(3 tau^2 - 2 tau^3)` (zero slope at
+/// both ends) instead of the straight line.
+pub fn spline_guess(model: &dyn OcpModel) -> InitialGuess<'_> {
+    guess_with_profile(model, |tau| tau * tau * (3.0 - 2.0 * tau))
+}
+
+/// The default rules with the fraction `profile(tau)` of the way between
+/// fixed ends.
+fn guess_with_profile(model: &dyn OcpModel, profile: fn(f64) -> f64) -> InitialGuess<'_> {
     let info = model.info();
     let statics: Vec<f64> = model
         .static_guess()
@@ -69,7 +82,7 @@ pub fn default_guess(model: &dyn OcpModel) -> InitialGuess<'_> {
             .map(|(i, v)| {
                 let val = match (g.states[i], info.initial_fixed[i], info.final_fixed[i]) {
                     (Some(g), _, _) => g,
-                    (None, Some(a), Some(b)) => a + tau * (b - a),
+                    (None, Some(a), Some(b)) => a + profile(tau) * (b - a),
                     (None, Some(a), None) | (None, None, Some(a)) => a,
                     (None, None, None) => midpoint_or_zero(v),
                 };

@@ -27,8 +27,8 @@ pub struct SqpSettings {
     pub min_eigenvalue: f64,
     /// Initial step bound (infinity norm, scaled variables; default 1).
     pub initial_step_bound: f64,
-    /// Penalty on constraint violation in the elastic QP (default 1e3,
-    /// raised when needed).
+    /// Initial penalty on constraint violation in the l1 merit function and
+    /// the elastic QP (default 1, raised as the multipliers require).
     pub elastic_penalty: f64,
     /// Print the iteration log (default true).
     pub print: bool,
@@ -48,7 +48,7 @@ impl Default for SqpSettings {
             hessian: HessianMode::Exact,
             min_eigenvalue: 1e-8,
             initial_step_bound: 1.0,
-            elastic_penalty: 1e3,
+            elastic_penalty: 1.0,
             print: true,
             armijo: 1e-4,
             acceptable_iter: 10,

@@ -6,7 +6,7 @@
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
-use crate::qp::{QpData, QpSolution, QpSolver, QpStatus};
+use crate::qp::{QpData, QpSolver};
 use crate::sparse::{Assembler, Csc};
 use std::io::Write;
 use std::time::Instant;
@@ -67,13 +67,18 @@ struct Elastic {
 }
 
 impl Elastic {
-    fn new(p: &Csc, j: &Csc) -> Elastic {
+    /// `reg` is a small curvature on the elastic variables: it keeps the
+    /// QP strictly convex, which interior-point and ADMM solvers need here.
+    fn new(p: &Csc, j: &Csc, reg: f64) -> Elastic {
         let (n, m) = (p.ncols, j.nrows);
         let mut pc = p.clone();
         pc.ncols = n + 2 * m;
         pc.nrows = n + 2 * m;
-        let last = *pc.colptr.last().unwrap();
-        pc.colptr.extend(std::iter::repeat_n(last, 2 * m));
+        for k in 0..2 * m {
+            pc.rowval.push(n + k);
+            pc.nzval.push(reg);
+            pc.colptr.push(pc.rowval.len());
+        }
         let mut a = j.clone();
         a.ncols = n + 2 * m;
         for sign in [1.0, -1.0] {
@@ -99,6 +104,10 @@ impl Log {
             let _ = writeln!(e, "{s}");
         }
     }
+}
+
+fn debug() -> bool {
+    std::env::var_os("OCP_SQP_DEBUG").is_some()
 }
 
 /// Solves the NLP from `x0` with the given QP backend.
@@ -194,11 +203,9 @@ pub fn solve(
     let mut lambda = vec![0.0; m];
     let mut zb = vec![0.0; n];
     let mut delta = settings.initial_step_bound;
-    let mut nu: f64 = 1.0;
-    let mut rho = settings.elastic_penalty;
+    let mut nu: f64 = settings.elastic_penalty;
     let mut acceptable = 0;
     let mut infeasible_steps = 0;
-    let mut ls_failures = 0;
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None; // (theta, f, x, lambda)
     let mut last_step = (0.0, 0.0);
     let mut flags = String::new();
@@ -355,12 +362,19 @@ pub fn solve(
         }
         hess.fill(elements, &hvals, settings.min_eigenvalue);
 
-        // --- the QP, elastic when inconsistent; shrink the step bound if it fails
+        // --- a trust-region step: the QP (elastic with the merit's penalty
+        // when its constraints are inconsistent), accepted when the l1 merit
+        // decreases by a fair share of the model's prediction, with a
+        // second-order correction before the region shrinks
         let lo: Vec<f64> = (0..m).map(|i| cl[i] - cur.c[i]).collect();
         let hi: Vec<f64> = (0..m).map(|i| cu[i] - cur.c[i]).collect();
-        let mut sol: Option<(QpSolution, bool)> = None;
+        let mut accepted: Option<(Point, Vec<f64>, f64)> = None;
         let mut qp_message = String::new();
-        for _attempt in 0..6 {
+        let mut rejections = 0;
+        while accepted.is_none() {
+            if delta < 1e-12 || rejections > 30 {
+                break;
+            }
             let lb: Vec<f64> = (0..n).map(|j| (xl[j] - cur.x[j]).max(-delta)).collect();
             let ub: Vec<f64> = (0..n).map(|j| (xu[j] - cur.x[j]).min(delta)).collect();
             let data = QpData {
@@ -372,121 +386,144 @@ pub fn solve(
                 lb: &lb,
                 ub: &ub,
             };
-            let s = qp.solve(&data);
-            result.qp_iterations += s.iterations;
-            if s.status.usable() {
-                sol = Some((s, false));
-                break;
-            }
-            if s.status == QpStatus::Infeasible
-                || s.status == QpStatus::MaxIterations
-                || s.status == QpStatus::Failed
-            {
-                // elastic QP: always feasible
-                let el = Elastic::new(&hess.assembler.matrix, &jac.matrix);
-                let mut q = g.clone();
-                q.extend(std::iter::repeat_n(rho, 2 * m));
-                let big = 10.0 * (theta + norm_inf(&lo).min(1e6) + norm_inf(&hi).min(1e6)) + 1e3;
-                let mut lbe = lb.clone();
-                lbe.extend(std::iter::repeat_n(0.0, 2 * m));
-                let mut ube = ub.clone();
-                ube.extend(std::iter::repeat_n(big, 2 * m));
-                let data = QpData {
-                    p: &el.p,
-                    q: &q,
-                    a: &el.a,
-                    l: &lo,
-                    u: &hi,
-                    lb: &lbe,
-                    ub: &ube,
-                };
-                let mut s = qp.solve(&data);
-                result.qp_iterations += s.iterations;
-                if s.status.usable() {
-                    s.d.truncate(n);
-                    s.z.truncate(n);
-                    sol = Some((s, true));
-                    break;
-                }
-                qp_message = format!("the {} QP (elastic) ended with {:?}", qp.name(), s.status);
-            } else {
-                qp_message = format!("the {} QP ended with {:?}", qp.name(), s.status);
-            }
-            delta *= 0.25;
-        }
-        let Some((s, elastic)) = sol else {
-            let mut r = done_best(SqpStatus::QpFailed, result, &best, cur, &lambda, &zb, start);
-            r.message = Some(qp_message);
-            return finish(nlp, r, &cl, &cu, &log);
-        };
-        if elastic {
-            flags.push('e');
-        }
-        let d = s.d;
-        let lam_qp = s.y;
-
-        // --- merit penalty and predicted reduction
-        let mut jd = vec![0.0; m];
-        jac.matrix.mul_add(&d, &mut jd);
-        let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
-        let (theta_lin, _) = violation(&clin, &cl, &cu);
-        let qd = dot(&g, &d) + 0.5 * hess.assembler.matrix.sym_upper_quad(&d);
-        nu = nu.max(1.1 * norm_inf(&lam_qp) + 1e-6);
-        let lin_red = theta - theta_lin;
-        if lin_red > 1e-14 * theta.max(1.0) {
-            nu = nu.max(qd / (0.5 * lin_red));
-        }
-        nu = nu.min(1e12);
-        let pred = -qd + nu * lin_red;
-        if elastic && theta > settings.constr_tol && lin_red <= 1e-9 * theta.max(1.0) {
-            infeasible_steps += 1;
-            rho = (rho * 10.0).min(1e10);
-            if infeasible_steps >= 3 {
-                let mut r = done_best(
-                    SqpStatus::LocallyInfeasible,
-                    result,
-                    &best,
-                    cur,
-                    &lambda,
-                    &zb,
-                    start,
+            let s0 = qp.solve(&data);
+            if debug() {
+                eprintln!(
+                    "  qp: {:?} after {} iterations (step bound {delta:.3e})",
+                    s0.status, s0.iterations
                 );
-                r.message = Some("the linearized constraints are inconsistent and no step reduces their violation".into());
-                return finish(nlp, r, &cl, &cu, &log);
             }
-        } else {
-            infeasible_steps = 0;
-        }
-
-        // --- line search on the merit, second-order correction at the full step
-        let phi0 = cur.f + nu * theta;
-        let dn = norm_inf(&d);
-        let mut alpha = 1.0;
-        let mut accepted: Option<(Point, f64, Vec<f64>)> = None;
-        let mut soc_tried = false;
-        while alpha * dn > 1e-16 * (1.0 + norm_inf(&cur.x)) && alpha > 1e-10 {
-            let xt: Vec<f64> = (0..n)
-                .map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j]))
-                .collect();
-            if let Ok(p) = eval(xt) {
+            result.qp_iterations += s0.iterations;
+            let (d, lam_qp, elastic) = if s0.status.usable() {
+                // the penalty follows the multipliers: up at once, down gradually
+                // (a penalty left high after an elastic phase stalls the steps)
+                let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
+                nu = if want > nu { want } else { want.max(0.5 * nu) };
+                (s0.d, s0.y, false)
+            } else {
+                // elastic QP with penalty nu, raised until the violation drops
+                let mut found = None;
+                for _ in 0..5 {
+                    // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w
+                    let mut el = Elastic::new(&hess.assembler.matrix, &jac.matrix, 1e-8);
+                    let nnz_p = hess.assembler.matrix.nnz();
+                    el.p.nzval[..nnz_p].iter_mut().for_each(|v| *v /= nu);
+                    let mut q: Vec<f64> = g.iter().map(|v| v / nu).collect();
+                    q.extend(std::iter::repeat_n(1.0, 2 * m));
+                    let big = 1e3 * (1.0 + theta);
+                    let mut lbe = lb.clone();
+                    lbe.extend(std::iter::repeat_n(0.0, 2 * m));
+                    let mut ube = ub.clone();
+                    ube.extend(std::iter::repeat_n(big, 2 * m));
+                    let data = QpData {
+                        p: &el.p,
+                        q: &q,
+                        a: &el.a,
+                        l: &lo,
+                        u: &hi,
+                        lb: &lbe,
+                        ub: &ube,
+                    };
+                    let mut s1 = qp.solve(&data);
+                    if debug() {
+                        eprintln!(
+                            "  elastic qp: {:?} after {} iterations (penalty {nu:.1e})",
+                            s1.status, s1.iterations
+                        );
+                    }
+                    result.qp_iterations += s1.iterations;
+                    if !s1.status.usable() {
+                        qp_message =
+                            format!("the {} QP (elastic) ended with {:?}", qp.name(), s1.status);
+                        break;
+                    }
+                    s1.d.truncate(n);
+                    s1.y.iter_mut().for_each(|v| *v *= nu);
+                    let mut jd = vec![0.0; m];
+                    jac.matrix.mul_add(&s1.d, &mut jd);
+                    let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
+                    let (th_lin, _) = violation(&clin, &cl, &cu);
+                    let enough = th_lin <= 0.5 * theta || nu >= 1e8;
+                    found = Some((s1.d, s1.y));
+                    if enough {
+                        break;
+                    }
+                    nu = (nu * 10.0).min(1e8);
+                }
+                match found {
+                    Some((d, y)) => (d, y, true),
+                    None => {
+                        delta *= 0.25;
+                        rejections += 1;
+                        continue;
+                    }
+                }
+            };
+            let mut jd = vec![0.0; m];
+            jac.matrix.mul_add(&d, &mut jd);
+            let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
+            let (theta_lin, _) = violation(&clin, &cl, &cu);
+            let qd = dot(&g, &d) + 0.5 * hess.assembler.matrix.sym_upper_quad(&d);
+            let lin_red = theta - theta_lin;
+            if elastic {
+                flags.push('e');
+                if theta > settings.constr_tol && lin_red <= 1e-8 * theta.max(1.0) && nu >= 1e8 {
+                    infeasible_steps += 1;
+                    if infeasible_steps >= 3 {
+                        let mut r = done_best(
+                            SqpStatus::LocallyInfeasible,
+                            result,
+                            &best,
+                            cur,
+                            &lambda,
+                            &zb,
+                            start,
+                        );
+                        r.message = Some("the linearized constraints are inconsistent and no step reduces their violation".into());
+                        return finish(nlp, r, &cl, &cu, &log);
+                    }
+                }
+            } else {
+                infeasible_steps = 0;
+            }
+            let pred = -qd + nu * lin_red;
+            let dn = norm_inf(&d);
+            let phi0 = cur.f + nu * theta;
+            if dn <= 1e-15 * (1.0 + norm_inf(&cur.x)) || pred <= 1e-15 * (1.0 + phi0.abs()) {
+                // the model sees no progress: take the (tiny) step and let the test above decide
+                if let Ok(p) = eval(cur.x.iter().zip(&d).map(|(x, dx)| x + dx).collect()) {
+                    accepted = Some((p, lam_qp, dn));
+                } else {
+                    delta *= 0.25;
+                    rejections += 1;
+                }
+                continue;
+            }
+            let trial = |d: &[f64]| -> Option<(Point, f64)> {
+                let xt: Vec<f64> = (0..n)
+                    .map(|j| (cur.x[j] + d[j]).max(xl[j]).min(xu[j]))
+                    .collect();
+                let p = eval(xt).ok()?;
                 let (th, _) = violation(&p.c, &cl, &cu);
                 let phi = p.f + nu * th;
-                // near a solution the decrease is at rounding level: accept no increase
-                let tiny = pred.abs() <= 1e-12 * (1.0 + phi0.abs());
-                if phi <= phi0 - settings.armijo * alpha * pred.max(0.0)
-                    || (pred <= 0.0 && phi < phi0)
-                    || (tiny && phi <= phi0 + 1e-14 * (1.0 + phi0.abs()))
-                {
-                    accepted = Some((p, alpha, lam_qp.clone()));
-                    break;
+                Some((p, phi))
+            };
+            let eta = 1e-4f64.max(settings.armijo);
+            if let Some((p, phi)) = trial(&d) {
+                let ratio = (phi0 - phi) / pred;
+                if ratio >= eta {
+                    if ratio > 0.75 && dn >= 0.9 * delta {
+                        delta = (2.0 * delta).min(1e6);
+                    } else if ratio < 0.25 {
+                        delta = (0.5 * delta).max(1e-12);
+                    }
+                    accepted = Some((p, lam_qp, dn));
+                    continue;
                 }
-                if alpha == 1.0 && !soc_tried && theta_lin < th {
-                    soc_tried = true;
-                    // second-order correction: re-solve with the constraint values at x + d
+                // second-order correction with the constraint values at x + d
+                if !elastic {
                     let lo2: Vec<f64> = (0..m).map(|i| cl[i] - p.c[i] + jd[i]).collect();
                     let hi2: Vec<f64> = (0..m).map(|i| cu[i] - p.c[i] + jd[i]).collect();
-                    let lb: Vec<f64> = (0..n).map(|j| (xl[j] - cur.x[j]).max(-delta)).collect();
-                    let ub: Vec<f64> = (0..n).map(|j| (xu[j] - cur.x[j]).min(delta)).collect();
                     let data = QpData {
                         p: &hess.assembler.matrix,
                         q: &g,
@@ -499,63 +536,53 @@ pub fn solve(
                     let s2 = qp.solve(&data);
                     result.qp_iterations += s2.iterations;
                     if s2.status.usable() {
-                        let xs: Vec<f64> = (0..n)
-                            .map(|j| (cur.x[j] + s2.d[j]).max(xl[j]).min(xu[j]))
-                            .collect();
-                        if let Ok(ps) = eval(xs) {
-                            let (ths, _) = violation(&ps.c, &cl, &cu);
-                            if ps.f + nu * ths <= phi0 - settings.armijo * pred.max(0.0) {
+                        if let Some((ps, phis)) = trial(&s2.d) {
+                            let ratio = (phi0 - phis) / pred;
+                            if ratio >= eta {
+                                if ratio > 0.5 && dn >= 0.9 * delta {
+                                    delta = (2.0 * delta).min(1e6);
+                                }
                                 flags.push('s');
-                                accepted = Some((ps, 1.0, s2.y));
-                                break;
+                                accepted = Some((ps, s2.y, norm_inf(&s2.d)));
+                                continue;
                             }
                         }
                     }
                 }
             }
-            alpha *= 0.5;
+            delta = (0.25 * dn).max(1e-13);
+            rejections += 1;
+            flags.push('r');
         }
-        let Some((next, alpha, lam_new)) = accepted else {
-            ls_failures += 1;
-            if ls_failures >= 4 || dn < 1e-14 {
-                // no progress possible: acceptable if the KKT conditions nearly hold
-                let near = pr <= 100.0 * settings.constr_tol
-                    && du <= 100.0 * settings.tol
-                    && comp <= 100.0 * settings.tol;
-                if near {
-                    let mut r = result;
-                    r.status = SqpStatus::SolvedAcceptable;
-                    r.objective = cur.f;
-                    r.x = cur.x;
-                    r.lambda = lambda.clone();
-                    r.z = zb.clone();
-                    r.seconds = start.elapsed().as_secs_f64();
-                    return finish(nlp, r, &cl, &cu, &log);
-                }
-                let r = done_best(
-                    SqpStatus::LineSearchFailed,
-                    result,
-                    &best,
-                    cur,
-                    &lambda,
-                    &zb,
-                    start,
-                );
+        let Some((next, lam_new, dn)) = accepted else {
+            let near = pr <= 100.0 * settings.constr_tol
+                && du <= 100.0 * settings.tol
+                && comp <= 100.0 * settings.tol;
+            if near {
+                let mut r = result;
+                r.status = SqpStatus::SolvedAcceptable;
+                r.objective = cur.f;
+                r.x = cur.x;
+                r.lambda = lambda.clone();
+                r.z = zb.clone();
+                r.seconds = start.elapsed().as_secs_f64();
                 return finish(nlp, r, &cl, &cu, &log);
             }
-            delta = (0.1 * dn).max(1e-10);
-            flags.push('r');
-            last_step = (dn, 0.0);
-            continue;
+            let status = if qp_message.is_empty() {
+                SqpStatus::LineSearchFailed
+            } else {
+                SqpStatus::QpFailed
+            };
+            let mut r = done_best(status, result, &best, cur, &lambda, &zb, start);
+            if !qp_message.is_empty() {
+                r.message = Some(qp_message);
+            }
+            return finish(nlp, r, &cl, &cu, &log);
         };
-        ls_failures = 0;
+        let alpha = 1.0;
         let step: Vec<f64> = (0..n).map(|j| next.x[j] - cur.x[j]).collect();
         let sn = norm_inf(&step);
-        if alpha == 1.0 && sn >= 0.5 * delta {
-            delta = (2.0 * delta).min(1e6);
-        } else if alpha < 1.0 {
-            delta = (alpha * dn).max(1e-8).max(0.5 * delta.min(dn));
-        }
+        let _ = dn;
         // the multipliers take the QP's (full) estimate
         lambda.copy_from_slice(&lam_new);
         let _ = alpha;

@@ -1,0 +1,249 @@
+use super::args::{parse_sets, Args};
+use anyhow::{bail, Context, Result};
+use ocp_core::problem::OptionValue;
+use ocp_core::qp;
+use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
+use ocp_core::solve::{solve, OcpSolution, SolveOptions};
+use ocp_core::sqp::{HessianMode, SqpSettings};
+use ocp_core::transcription::{GpmSettings, Mesh};
+use ocp_core::OcpModel;
+use std::time::Instant;
+
+/// The solver options of a model file, overridden by `--solver key=value`.
+pub struct Options {
+    pub nodes: usize,
+    pub segments: usize,
+    pub sqp: SqpSettings,
+    pub scaling: bool,
+    pub qp: String,
+}
+
+fn num(v: &OptionValue) -> f64 {
+    match v {
+        OptionValue::Number(x) => *x,
+        OptionValue::Text(_) => f64::NAN,
+    }
+}
+
+fn text(v: &OptionValue) -> String {
+    match v {
+        OptionValue::Text(t) => t.clone(),
+        OptionValue::Number(x) => x.to_string(),
+    }
+}
+
+pub fn options(
+    model: &dyn OcpModel,
+    overrides: &[String],
+    nodes: Option<usize>,
+    quiet: bool,
+) -> Result<Options> {
+    let mut o = Options {
+        nodes: 40,
+        segments: 1,
+        sqp: SqpSettings {
+            print: !quiet,
+            ..SqpSettings::default()
+        },
+        scaling: true,
+        qp: "clarabel".into(),
+    };
+    let mut all: Vec<(String, OptionValue)> = model.info().solver_options.clone();
+    for s in overrides {
+        let (k, v) = s
+            .split_once('=')
+            .with_context(|| format!("--solver takes key=value, found '{s}'"))?;
+        let (k, v) = (k.trim(), v.trim());
+        let value = match v.parse::<f64>() {
+            Ok(x) => OptionValue::Number(x),
+            Err(_) => OptionValue::Text(v.trim_matches('"').to_string()),
+        };
+        match ocp_dsl::resolve::check_option(k, &value) {
+            None if !k.contains('.') => bail!("unknown solver option '{k}' (in --solver)"),
+            Some(Err(msg)) => bail!("--solver: {msg}"),
+            _ => {}
+        }
+        all.push((k.to_string(), value));
+    }
+    for (k, v) in &all {
+        match k.as_str() {
+            "nodes" => o.nodes = num(v) as usize,
+            "segments" => o.segments = num(v) as usize,
+            "tol" => o.sqp.tol = num(v),
+            "constr_tol" => o.sqp.constr_tol = num(v),
+            "max_iter" => o.sqp.max_iter = num(v) as usize,
+            "time_limit" => o.sqp.time_limit = num(v),
+            "hessian" => {
+                o.sqp.hessian = if text(v) == "bfgs" {
+                    HessianMode::Bfgs
+                } else {
+                    HessianMode::Exact
+                }
+            }
+            "scaling" => o.scaling = text(v) != "none",
+            "qp" => o.qp = text(v),
+            "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
+            _ => {}
+        }
+    }
+    if let Some(n) = nodes {
+        if n < 2 {
+            bail!("--nodes must be at least 2");
+        }
+        o.nodes = n;
+    }
+    Ok(o)
+}
+
+pub fn run(args: &mut Args) -> Result<i32> {
+    let t_start = Instant::now();
+    let sets = parse_sets(&args.values("--set")?)?;
+    let solver_kv = args.values("--solver")?;
+    let guess_kind = args.value("--guess")?;
+    let nodes = args
+        .value("--nodes")?
+        .map(|s| s.parse::<usize>().context("--nodes takes an integer"))
+        .transpose()?;
+    let quiet = args.flag("--quiet");
+    let json = args.flag("--json");
+    let file = args.next_positional().context("solve needs a model file")?;
+    std::mem::replace(args, Args::new(vec![])).finish()?;
+    let compiled = match ocp_dsl::compile_file(std::path::Path::new(&file), &sets) {
+        Ok(c) => c,
+        Err(ocp_dsl::DslError::Invalid { rendered, .. }) => {
+            eprint!("{rendered}");
+            return Ok(1);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    if !quiet && !compiled.warnings.is_empty() {
+        eprint!("{}", compiled.render_warnings());
+    }
+    let t_parse = t_start.elapsed().as_secs_f64();
+    let model = &compiled.model;
+    let opts = options(model, &solver_kv, nodes, quiet || json)?;
+    let t_seed = Instant::now();
+    let kind = guess_kind.unwrap_or_else(|| "linear".into());
+    let guess: InitialGuess = match kind.as_str() {
+        "linear" => default_guess(model),
+        "spline" => spline_guess(model),
+        other => bail!("unknown guess '{other}': use linear or spline"),
+    };
+    let t_seed = t_seed.elapsed().as_secs_f64();
+    let mut backend = qp::backend(&opts.qp).with_context(|| {
+        format!(
+            "QP backend '{}' is not built in (available: {})",
+            opts.qp,
+            qp::backends().join(", ")
+        )
+    })?;
+    let so = SolveOptions {
+        mesh: Mesh::uniform(
+            opts.segments,
+            opts.nodes.div_ceil(opts.segments.max(1)).max(1),
+        ),
+        gpm: GpmSettings {
+            scaling: opts.scaling,
+        },
+        sqp: opts.sqp.clone(),
+    };
+    let sol = solve(model, &guess, &so, backend.as_mut())?;
+    let total = t_start.elapsed().as_secs_f64();
+    let info = model.info();
+    if json {
+        println!(
+            "{}",
+            summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total)
+        );
+    } else {
+        print_summary(model, &sol, &kind, t_parse, t_seed, total);
+    }
+    let _ = info;
+    Ok(if sol.status.is_success() { 0 } else { 3 })
+}
+
+pub fn summary_json(
+    model: &dyn OcpModel,
+    sol: &OcpSolution,
+    guess: &str,
+    nodes: usize,
+    parse: f64,
+    seed: f64,
+    total: f64,
+) -> String {
+    let info = model.info();
+    let statics: serde_json::Map<String, serde_json::Value> = info
+        .statics
+        .iter()
+        .zip(&sol.statics)
+        .map(|(v, x)| (v.name.clone(), serde_json::json!(x)))
+        .collect();
+    serde_json::json!({
+        "problem": info.name,
+        "status": sol.status.to_string(),
+        "objective": sol.objective,
+        "statics": statics,
+        "guess": guess,
+        "nodes": nodes,
+        "iterations": sol.iterations,
+        "qp_iterations": sol.qp_iterations,
+        "seconds": {"parse": parse, "seed": seed, "solve": sol.seconds, "total": total},
+        "max_violation": sol.max_violation,
+        "max_violation_at": sol.max_violation_at,
+    })
+    .to_string()
+}
+
+fn print_summary(
+    model: &dyn OcpModel,
+    sol: &OcpSolution,
+    guess: &str,
+    parse: f64,
+    seed: f64,
+    total: f64,
+) {
+    let info = model.info();
+    println!("problem   {}", info.name);
+    println!("status    {} ({})", sol.status, sol.status.describe());
+    println!(
+        "objective {:.10}  ({} {})",
+        sol.objective,
+        if info.sense == ocp_core::problem::Sense::Maximize {
+            "maximize"
+        } else {
+            "minimize"
+        },
+        info.objective
+    );
+    for (v, x) in info.statics.iter().zip(&sol.statics) {
+        println!(
+            "  {} = {x:.10}{}",
+            v.name,
+            v.unit
+                .as_deref()
+                .map(|u| format!(" {u}"))
+                .unwrap_or_default()
+        );
+    }
+    println!(
+        "mesh      {} interval(s), {} LG points; guess {guess}",
+        sol.mesh.intervals.len(),
+        sol.mesh.total_points()
+    );
+    println!(
+        "sqp       {} iterations, {} QP iterations",
+        sol.iterations, sol.qp_iterations
+    );
+    println!(
+        "violation {:.3e}{}",
+        sol.max_violation,
+        sol.max_violation_at
+            .as_deref()
+            .map(|w| format!(" ({w})"))
+            .unwrap_or_default()
+    );
+    println!(
+        "time      parse {parse:.3} s, seed {seed:.3} s, solve {:.3} s, total {total:.3} s",
+        sol.seconds
+    );
+}
