@@ -2,6 +2,7 @@ use super::args::{parse_sets, Args};
 use anyhow::{bail, Context, Result};
 use ocp_core::problem::OptionValue;
 use ocp_core::qp;
+use ocp_core::seed::pso::{pso_seed, PsoSettings};
 use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
 use ocp_core::solve::{solve, OcpSolution, SolveOptions};
 use ocp_core::sqp::{HessianMode, SqpSettings};
@@ -100,6 +101,13 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let sets = parse_sets(&args.values("--set")?)?;
     let solver_kv = args.values("--solver")?;
     let guess_kind = args.value("--guess")?;
+    let rng = args
+        .value("--rng")?
+        .map(|s| {
+            s.parse::<u64>()
+                .context("--rng takes a non-negative integer")
+        })
+        .transpose()?;
     let nodes = args
         .value("--nodes")?
         .map(|s| s.parse::<usize>().context("--nodes takes an integer"))
@@ -123,11 +131,37 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let model = &compiled.model;
     let opts = options(model, &solver_kv, nodes, quiet || json)?;
     let t_seed = Instant::now();
-    let kind = guess_kind.unwrap_or_else(|| "linear".into());
+    let kind = guess_kind.unwrap_or_else(|| {
+        if model.info().seed.is_some() {
+            "pso".into()
+        } else {
+            "linear".into()
+        }
+    });
     let guess: InitialGuess = match kind.as_str() {
         "linear" => default_guess(model),
         "spline" => spline_guess(model),
-        other => bail!("unknown guess '{other}': use linear or spline"),
+        "pso" => {
+            let spec = model
+                .info()
+                .seed
+                .as_ref()
+                .context("--guess pso needs a seed pso { } block in the model")?;
+            let mut ps = PsoSettings::from_spec(spec);
+            if let Some(r) = rng {
+                ps.rng = r;
+            }
+            ps.print = !quiet && !json;
+            let seed = pso_seed(model, &ps)?;
+            if !quiet && !json {
+                eprintln!(
+                    "pso: path length {:.3}, violation {:.2e}, fitness {:.4}",
+                    seed.length, seed.violation, seed.fitness
+                );
+            }
+            seed.guess
+        }
+        other => bail!("unknown guess '{other}': use pso, linear or spline"),
     };
     let t_seed = t_seed.elapsed().as_secs_f64();
     let mut backend = qp::backend(&opts.qp).with_context(|| {

@@ -1,5 +1,7 @@
 //! Initial guesses for the transcription.
 
+pub mod pso;
+
 use crate::problem::{OcpModel, TimeEnd, VariableInfo};
 
 /// A state-and-control trajectory as a function of normalized time in [0, 1].

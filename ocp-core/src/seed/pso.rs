@@ -1,0 +1,552 @@
+//! The PSO seeder (language reference, section 1.15): particle swarm
+//! pre-planning of a path in the model's `plane` states, scored by its
+//! length plus a penalty on the model's own path constraints, fitted by a
+//! cubic spline in arc length and sampled as the initial guess. It knows
+//! nothing of obstacles: whatever the path constraints say is what it avoids.
+
+use super::{default_guess, InitialGuess};
+use crate::problem::{OcpModel, SeedSpec, TimeEnd};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the swarm, with the defaults of the language reference.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PsoSettings {
+    /// Free interior waypoints (default 4).
+    pub waypoints: usize,
+    /// Swarm size (default 40).
+    pub particles: usize,
+    /// Iterations (default 200).
+    pub iterations: usize,
+    /// Random seed: same seed, same path (default 1).
+    pub rng: u64,
+    /// Inertia, decreasing linearly from `inertia_start` to `inertia_end` (0.9, 0.4).
+    pub inertia_start: f64,
+    pub inertia_end: f64,
+    /// Cognitive and social coefficients (1.5, 1.5).
+    pub c1: f64,
+    pub c2: f64,
+    /// Weight of the path-constraint violation in the fitness (default 1000
+    /// per unit of violation, times the path length scale).
+    pub penalty: f64,
+    /// Nominal speed along the path: the time guess is length / speed.
+    pub speed: Option<f64>,
+    /// Samples along the path for the fitness (default 64).
+    pub samples: usize,
+    /// Print progress to stderr.
+    pub print: bool,
+}
+
+impl Default for PsoSettings {
+    fn default() -> Self {
+        PsoSettings {
+            waypoints: 4,
+            particles: 40,
+            iterations: 200,
+            rng: 1,
+            inertia_start: 0.9,
+            inertia_end: 0.4,
+            c1: 1.5,
+            c2: 1.5,
+            penalty: 1000.0,
+            speed: None,
+            samples: 64,
+            print: false,
+        }
+    }
+}
+
+impl PsoSettings {
+    /// The settings of a model's `seed pso { }` block.
+    pub fn from_spec(spec: &SeedSpec) -> PsoSettings {
+        let mut s = PsoSettings::default();
+        let get = |k: &str| spec.setting(k);
+        if let Some(v) = get("waypoints") {
+            s.waypoints = v as usize;
+        }
+        if let Some(v) = get("particles") {
+            s.particles = v as usize;
+        }
+        if let Some(v) = get("iterations") {
+            s.iterations = v as usize;
+        }
+        if let Some(v) = get("rng") {
+            s.rng = v as u64;
+        }
+        if let Some(v) = get("inertia_start") {
+            s.inertia_start = v;
+        }
+        if let Some(v) = get("inertia_end") {
+            s.inertia_end = v;
+        }
+        if let Some(v) = get("c1") {
+            s.c1 = v;
+        }
+        if let Some(v) = get("c2") {
+            s.c2 = v;
+        }
+        if let Some(v) = get("penalty") {
+            s.penalty = v;
+        }
+        s.speed = get("speed");
+        s
+    }
+}
+
+/// A setup error of the seeder.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("PSO seed: {0}")]
+pub struct PsoError(pub String);
+
+/// splitmix64: small, fast, deterministic.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A natural cubic spline through points, parameterized by chord length.
+#[derive(Clone, Debug)]
+pub struct PathSpline {
+    s: Vec<f64>,
+    /// Per dimension: values and second derivatives at the knots.
+    coords: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl PathSpline {
+    pub fn through(points: &[Vec<f64>]) -> PathSpline {
+        PathSpline::clamped(points, None)
+    }
+
+    /// With `ends = Some((d0, d1))`, the first derivatives at both ends
+    /// (per dimension) are prescribed; otherwise the spline is natural.
+    pub fn clamped(points: &[Vec<f64>], ends: Option<(&[f64], &[f64])>) -> PathSpline {
+        let n = points.len();
+        let dim = points[0].len();
+        let mut s = vec![0.0; n];
+        for i in 1..n {
+            let d: f64 = (0..dim)
+                .map(|k| (points[i][k] - points[i - 1][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            s[i] = s[i - 1] + d.max(1e-9);
+        }
+        let coords = (0..dim)
+            .map(|k| {
+                let y: Vec<f64> = points.iter().map(|p| p[k]).collect();
+                let m = second_derivatives(&s, &y, ends.map(|(a, b)| (a[k], b[k])));
+                (y, m)
+            })
+            .collect();
+        PathSpline { s, coords }
+    }
+
+    /// Chord-length parameter range.
+    pub fn span(&self) -> f64 {
+        *self.s.last().unwrap()
+    }
+
+    /// Position and first derivative at parameter `u` in `[0, span]`.
+    pub fn eval(&self, u: f64) -> (Vec<f64>, Vec<f64>) {
+        let u = u.clamp(0.0, self.span());
+        let i = self
+            .s
+            .partition_point(|&x| x <= u)
+            .clamp(1, self.s.len() - 1);
+        let (s0, s1) = (self.s[i - 1], self.s[i]);
+        let h = s1 - s0;
+        let a = (s1 - u) / h;
+        let b = (u - s0) / h;
+        let mut p = Vec::with_capacity(self.coords.len());
+        let mut dp = Vec::with_capacity(self.coords.len());
+        for (y, m) in &self.coords {
+            p.push(
+                a * y[i - 1]
+                    + b * y[i]
+                    + ((a * a * a - a) * m[i - 1] + (b * b * b - b) * m[i]) * h * h / 6.0,
+            );
+            dp.push(
+                (y[i] - y[i - 1]) / h
+                    + (-(3.0 * a * a - 1.0) * m[i - 1] + (3.0 * b * b - 1.0) * m[i]) * h / 6.0,
+            );
+        }
+        (p, dp)
+    }
+
+    /// `n + 1` samples (position, tangent) at equal parameter steps, and the
+    /// cumulative arc length at each.
+    pub fn sample(&self, n: usize) -> (Vec<(Vec<f64>, Vec<f64>)>, Vec<f64>) {
+        let mut out = Vec::with_capacity(n + 1);
+        let mut len = Vec::with_capacity(n + 1);
+        let mut total = 0.0;
+        for k in 0..=n {
+            let u = self.span() * k as f64 / n as f64;
+            let (p, d) = self.eval(u);
+            if let Some((q, _)) = out.last() {
+                let q: &Vec<f64> = q;
+                total += p
+                    .iter()
+                    .zip(q)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+            }
+            len.push(total);
+            out.push((p, d));
+        }
+        (out, len)
+    }
+}
+
+/// Second derivatives at the knots of a cubic spline: natural ends, or
+/// clamped first derivatives `(d0, d1)`.
+fn second_derivatives(s: &[f64], y: &[f64], ends: Option<(f64, f64)>) -> Vec<f64> {
+    let n = s.len();
+    let (mut a, mut b, mut c, mut r) = (vec![0.0; n], vec![1.0; n], vec![0.0; n], vec![0.0; n]);
+    for i in 1..n - 1 {
+        let h0 = s[i] - s[i - 1];
+        let h1 = s[i + 1] - s[i];
+        a[i] = h0 / 6.0;
+        b[i] = (h0 + h1) / 3.0;
+        c[i] = h1 / 6.0;
+        r[i] = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
+    }
+    if let Some((d0, d1)) = ends {
+        let h = s[1] - s[0];
+        b[0] = h / 3.0;
+        c[0] = h / 6.0;
+        r[0] = (y[1] - y[0]) / h - d0;
+        let h = s[n - 1] - s[n - 2];
+        a[n - 1] = h / 6.0;
+        b[n - 1] = h / 3.0;
+        r[n - 1] = d1 - (y[n - 1] - y[n - 2]) / h;
+    }
+    // Thomas algorithm
+    for i in 1..n {
+        let w = a[i] / b[i - 1];
+        b[i] -= w * c[i - 1];
+        r[i] -= w * r[i - 1];
+    }
+    let mut m = vec![0.0; n];
+    m[n - 1] = r[n - 1] / b[n - 1];
+    for i in (0..n - 1).rev() {
+        m[i] = (r[i] - c[i] * m[i + 1]) / b[i];
+    }
+    m
+}
+
+/// The seeded guess, with what the swarm found.
+pub struct PsoSeed<'a> {
+    pub guess: InitialGuess<'a>,
+    /// The best path's waypoints (start, interior, end).
+    pub waypoints: Vec<Vec<f64>>,
+    pub length: f64,
+    /// Path-constraint violation of the best path at the fitness samples.
+    pub violation: f64,
+    pub fitness: f64,
+}
+
+/// Runs the swarm for `model`'s seed block.
+pub fn pso_seed<'a>(
+    model: &'a dyn OcpModel,
+    settings: &PsoSettings,
+) -> Result<PsoSeed<'a>, PsoError> {
+    let info = model.info();
+    let spec = info
+        .seed
+        .as_ref()
+        .ok_or_else(|| PsoError("the model has no seed block".into()))?;
+    let plane = spec.plane.clone();
+    let dim = plane.len();
+    if !(2..=3).contains(&dim) {
+        return Err(PsoError(format!("plane needs 2 or 3 states, found {dim}")));
+    }
+    let mut start = Vec::new();
+    let mut end = Vec::new();
+    let mut lo = Vec::new();
+    let mut hi = Vec::new();
+    for &i in &plane {
+        let v = &info.states[i];
+        let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
+            return Err(PsoError(format!(
+                "plane state '{}' must be fixed at both ends",
+                v.name
+            )));
+        };
+        if !(v.lower.is_finite() && v.upper.is_finite()) {
+            return Err(PsoError(format!(
+                "plane state '{}' needs finite bounds",
+                v.name
+            )));
+        }
+        start.push(a);
+        end.push(b);
+        lo.push(v.lower);
+        hi.push(v.upper);
+    }
+    let free_time = matches!(info.time.end, TimeEnd::Static(_))
+        || matches!(info.time.start, TimeEnd::Static(_));
+    if free_time && settings.speed.is_none() {
+        return Err(PsoError("a free time horizon needs 'speed'".into()));
+    }
+    let heading = spec.heading;
+    // a heading fixed at both ends (2-D plane) sets the path's end directions
+    let end_dirs: Option<(Vec<f64>, Vec<f64>)> = match heading {
+        Some(h) if dim == 2 => match (info.initial_fixed[h], info.final_fixed[h]) {
+            (Some(a), Some(b)) => Some((vec![a.cos(), a.sin()], vec![b.cos(), b.sin()])),
+            _ => None,
+        },
+        _ => None,
+    };
+    let spline_of = |pts: &[Vec<f64>]| match &end_dirs {
+        Some((a, b)) => PathSpline::clamped(pts, Some((a, b))),
+        None => PathSpline::through(pts),
+    };
+    let w = settings.waypoints.max(1);
+    let nvar = w * dim;
+    let base = default_guess(model);
+    let (t0, tf0) = base.times(model);
+    let d = info.dims();
+    let np = d.n_path;
+    let range: Vec<f64> = (0..dim).map(|k| hi[k] - lo[k]).collect();
+    let scale = range.iter().cloned().fold(0.0, f64::max).max(1e-9);
+    let samples = settings.samples.max(8);
+    // other states and controls at their default guess, sampled once
+    let defaults: Vec<(Vec<f64>, Vec<f64>)> = (0..=samples)
+        .map(|k| (base.trajectory)(k as f64 / samples as f64))
+        .collect();
+    let statics = base.statics.clone();
+
+    let fitness = |p: &[f64]| -> (f64, f64, f64) {
+        let mut pts = Vec::with_capacity(w + 2);
+        pts.push(start.clone());
+        for j in 0..w {
+            pts.push(p[j * dim..(j + 1) * dim].to_vec());
+        }
+        pts.push(end.clone());
+        let spline = spline_of(&pts);
+        let (smp, len) = spline.sample(samples);
+        let length = *len.last().unwrap();
+        let mut z = vec![0.0; d.point_inputs()];
+        let mut out = vec![0.0; d.point_outputs()];
+        let mut viol = 0.0;
+        for (k, (pos, tan)) in smp.iter().enumerate() {
+            let (x, u) = &defaults[k];
+            z[..d.nx].copy_from_slice(x);
+            for (c, &i) in plane.iter().enumerate() {
+                z[i] = pos[c];
+                // out of the box counts as violation too
+                viol += (lo[c] - pos[c]).max(0.0) + (pos[c] - hi[c]).max(0.0);
+            }
+            if let Some(h) = heading {
+                z[h] = tan[1].atan2(tan[0]);
+            }
+            z[d.nx..d.nx + d.nu].copy_from_slice(u);
+            z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&statics);
+            z[d.nx + d.nu + d.ns] = t0 + (tf0 - t0) * k as f64 / samples as f64;
+            model.point(&z, &mut out);
+            for p in 0..np {
+                let g = out[d.nx + p];
+                let c = &info.path[p];
+                let v = if g.is_finite() {
+                    (c.lower - g).max(0.0) + (g - c.upper).max(0.0)
+                } else {
+                    1e3
+                };
+                viol += v;
+            }
+        }
+        let viol = viol / samples as f64;
+        (length + settings.penalty * scale * viol, length, viol)
+    };
+
+    let mut rng = Rng(settings.rng.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED);
+    let n = settings.particles.max(2);
+    let mut xs: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut vs: Vec<Vec<f64>> = Vec::with_capacity(n);
+    for pi in 0..n {
+        // the first particle is the straight line; the rest are random
+        let x: Vec<f64> = (0..nvar)
+            .map(|k| {
+                let c = k % dim;
+                if pi == 0 {
+                    let f = (k / dim + 1) as f64 / (w + 1) as f64;
+                    start[c] + f * (end[c] - start[c])
+                } else {
+                    lo[c] + rng.next() * range[c]
+                }
+            })
+            .collect();
+        let v: Vec<f64> = (0..nvar)
+            .map(|k| (rng.next() - 0.5) * 0.2 * range[k % dim])
+            .collect();
+        xs.push(x);
+        vs.push(v);
+    }
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8);
+    let eval_all = |xs: &[Vec<f64>]| -> Vec<(f64, f64, f64)> {
+        if threads <= 1 || xs.len() < 8 {
+            return xs.iter().map(|x| fitness(x)).collect();
+        }
+        let chunk = xs.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = xs
+                .chunks(chunk)
+                .map(|c| s.spawn(|| c.iter().map(|x| fitness(x)).collect::<Vec<_>>()))
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        })
+    };
+    let mut fit = eval_all(&xs);
+    let mut pbest = xs.clone();
+    let mut pfit = fit.clone();
+    let gi = (0..n)
+        .min_by(|&a, &b| pfit[a].0.total_cmp(&pfit[b].0))
+        .unwrap_or(0);
+    let mut gbest = pbest[gi].clone();
+    let mut gfit = pfit[gi];
+    let started = std::time::Instant::now();
+    for it in 0..settings.iterations {
+        let frac = it as f64 / settings.iterations.max(1) as f64;
+        let inertia =
+            settings.inertia_start + (settings.inertia_end - settings.inertia_start) * frac;
+        for i in 0..n {
+            for k in 0..nvar {
+                let c = k % dim;
+                let (r1, r2) = (rng.next(), rng.next());
+                let v = inertia * vs[i][k]
+                    + settings.c1 * r1 * (pbest[i][k] - xs[i][k])
+                    + settings.c2 * r2 * (gbest[k] - xs[i][k]);
+                let vmax = 0.2 * range[c];
+                vs[i][k] = v.clamp(-vmax, vmax);
+                xs[i][k] = (xs[i][k] + vs[i][k]).clamp(lo[c], hi[c]);
+            }
+        }
+        fit = eval_all(&xs);
+        for i in 0..n {
+            if fit[i].0 < pfit[i].0 {
+                pfit[i] = fit[i];
+                pbest[i] = xs[i].clone();
+                if fit[i].0 < gfit.0 {
+                    gfit = fit[i];
+                    gbest = xs[i].clone();
+                }
+            }
+        }
+        if settings.print
+            && started.elapsed().as_secs_f64() > 0.5
+            && (it % 20 == 0 || it + 1 == settings.iterations)
+        {
+            eprintln!(
+                "pso: iteration {it:4}  best fitness {:.4}  length {:.4}  violation {:.2e}",
+                gfit.0, gfit.1, gfit.2
+            );
+        }
+    }
+    let mut pts = vec![start.clone()];
+    for j in 0..w {
+        pts.push(gbest[j * dim..(j + 1) * dim].to_vec());
+    }
+    pts.push(end.clone());
+    let spline = spline_of(&pts);
+    let (_, len) = spline.sample(512);
+    let length = *len.last().unwrap();
+    let mut statics = base.statics.clone();
+    if let Some(speed) = settings.speed {
+        let duration = length / speed;
+        match (info.time.start, info.time.end) {
+            (TimeEnd::Fixed(a), TimeEnd::Static(m)) => {
+                statics[m] = (a + duration).clamp(info.statics[m].lower, info.statics[m].upper)
+            }
+            (TimeEnd::Static(m), TimeEnd::Fixed(b)) => {
+                statics[m] = (b - duration).clamp(info.statics[m].lower, info.statics[m].upper)
+            }
+            _ => {}
+        }
+    }
+    // arc length -> spline parameter, tabulated for the guess
+    let table: Vec<(f64, f64)> = {
+        let n = 512;
+        (0..=n)
+            .map(|k| (len[k], spline.span() * k as f64 / n as f64))
+            .collect()
+    };
+    let states_info = info.states.clone();
+    let trajectory = move |tau: f64| {
+        let (mut x, u) = (base.trajectory)(tau);
+        let target = tau.clamp(0.0, 1.0) * length;
+        let k = table
+            .partition_point(|&(l, _)| l < target)
+            .clamp(1, table.len() - 1);
+        let (l0, u0) = table[k - 1];
+        let (l1, u1) = table[k];
+        let par = if l1 > l0 {
+            u0 + (target - l0) / (l1 - l0) * (u1 - u0)
+        } else {
+            u1
+        };
+        let (p, tan) = spline.eval(par);
+        for (c, &i) in plane.iter().enumerate() {
+            x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
+        }
+        if let Some(h) = heading {
+            x[h] = tan[1]
+                .atan2(tan[0])
+                .clamp(states_info[h].lower, states_info[h].upper);
+        }
+        (x, u)
+    };
+    Ok(PsoSeed {
+        guess: InitialGuess {
+            statics,
+            trajectory: Box::new(trajectory),
+        },
+        waypoints: pts,
+        length,
+        violation: gfit.2,
+        fitness: gfit.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spline_interpolates_its_knots() {
+        let pts = vec![
+            vec![0.0, 0.0],
+            vec![1.0, 2.0],
+            vec![3.0, 3.0],
+            vec![4.0, 0.0],
+        ];
+        let s = PathSpline::through(&pts);
+        for (i, p) in pts.iter().enumerate() {
+            let (q, _) = s.eval(s.s[i]);
+            assert!((q[0] - p[0]).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12);
+        }
+        // clamped ends take the given slopes
+        let c = PathSpline::clamped(&pts, Some((&[1.0, 0.0], &[0.0, -1.0])));
+        let (_, d0) = c.eval(0.0);
+        let (_, d1) = c.eval(c.span());
+        assert!((d0[0] - 1.0).abs() < 1e-12 && d0[1].abs() < 1e-12);
+        assert!(d1[0].abs() < 1e-12 && (d1[1] + 1.0).abs() < 1e-12);
+        // a straight line stays straight with unit speed in chord length
+        let l = PathSpline::through(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 2.0]]);
+        let (p, d) = l.eval(0.7);
+        assert!((p[0] - p[1]).abs() < 1e-12);
+        assert!((d[0] * d[0] + d[1] * d[1] - 1.0).abs() < 1e-12);
+    }
+}
