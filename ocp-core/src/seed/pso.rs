@@ -111,6 +111,9 @@ impl Rng {
     }
 }
 
+/// A point of a path and its tangent.
+pub type PathPoint = (Vec<f64>, Vec<f64>);
+
 /// A natural cubic spline through points, parameterized by chord length.
 #[derive(Clone, Debug)]
 pub struct PathSpline {
@@ -181,7 +184,7 @@ impl PathSpline {
 
     /// `n + 1` samples (position, tangent) at equal parameter steps, and the
     /// cumulative arc length at each.
-    pub fn sample(&self, n: usize) -> (Vec<(Vec<f64>, Vec<f64>)>, Vec<f64>) {
+    pub fn sample(&self, n: usize) -> (Vec<PathPoint>, Vec<f64>) {
         let mut out = Vec::with_capacity(n + 1);
         let mut len = Vec::with_capacity(n + 1);
         let mut total = 0.0;
