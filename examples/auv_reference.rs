@@ -37,6 +37,13 @@ fn main() {
         "reference: tf = {}, largest violation {worst:.3e}",
         x[l.static_var(0)]
     );
+    let perturb: f64 = std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
+    for (j, v) in x.iter_mut().enumerate() {
+        *v *= 1.0 + perturb * (((j * 7919) % 17) as f64 / 8.0 - 1.0);
+    }
     let xs = gpm.scale_point(&x);
     gpm.scale_rows_at(&xs);
     let name = std::env::args().nth(1).unwrap_or_else(|| "clarabel".into());

@@ -17,9 +17,9 @@ impl Default for ClarabelQp {
         let settings = DefaultSettings {
             verbose: false,
             max_iter: 200,
-            tol_gap_abs: 1e-10,
-            tol_gap_rel: 1e-10,
-            tol_feas: 1e-10,
+            tol_gap_abs: 1e-9,
+            tol_gap_rel: 1e-9,
+            tol_feas: 1e-9,
             presolve_enable: false,
             ..DefaultSettings::default()
         };
