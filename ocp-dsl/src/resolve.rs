@@ -2210,25 +2210,28 @@ impl<'a> Resolver<'a> {
         })
     }
 
-    fn lower_der(&mut self, arg: &Expr, span: Span, ctx: Ctx, sc: &Scope) -> Option<L> {
-        let ExprKind::Name(id) = &arg.kind else {
-            self.err("E013", arg.span, "der() takes the name of a state");
-            return None;
-        };
-        let state = match self.globals.get(&id.name).copied() {
+    /// The state that `der(id)` differentiates, or the diagnostic why not.
+    fn der_target(&mut self, id: &Ident, sc: &Scope) -> Option<usize> {
+        match self.globals.get(&id.name).copied() {
             Some(Decl {
                 kind: DeclKind::State,
                 index,
                 ..
-            }) => index,
+            }) => Some(index),
             Some(Decl {
                 kind: DeclKind::Control,
+                span,
                 ..
             }) => {
-                self.err("E012", id.span, format!("der() applied to control '{}'; only states have derivatives", id.name))
-                    .helps
-                    .push(format!("to model actuator dynamics, move '{}' to states {{ }} and add a control for its command", id.name));
-                return None;
+                let d = Diagnostic::error("E012", id.span, "der() applied to a control")
+                    .with_label("only states have derivatives")
+                    .with_secondary(span, format!("'{}' is declared here as a control", id.name))
+                    .with_help(format!(
+                        "to model actuator dynamics, move '{}' to states {{ }} and add a control for its command",
+                        id.name
+                    ));
+                self.diags.push(d);
+                None
             }
             Some(d) => {
                 let extra = if d.kind == DeclKind::Static {
@@ -2246,13 +2249,21 @@ impl<'a> Resolver<'a> {
                         d.kind.noun()
                     ),
                 );
-                return None;
+                None
             }
             None => {
                 self.unknown_name(id, sc);
-                return None;
+                None
             }
+        }
+    }
+
+    fn lower_der(&mut self, arg: &Expr, span: Span, ctx: Ctx, sc: &Scope) -> Option<L> {
+        let ExprKind::Name(id) = &arg.kind else {
+            self.err("E013", arg.span, "der() takes the name of a state");
+            return None;
         };
+        let state = self.der_target(id, sc)?;
         if let Some(cur) = self.in_dynamics {
             let cur_name = self.states[cur].name.clone();
             self.err(
@@ -3275,48 +3286,8 @@ impl<'a> Resolver<'a> {
 
     fn dynamics_eq(&mut self, eq: &'a DynEq, seen: &mut [Option<&'a DynEq>]) {
         let id = &eq.state;
-        let state = match self.globals.get(&id.name).copied() {
-            Some(Decl {
-                kind: DeclKind::State,
-                index,
-                ..
-            }) => index,
-            Some(Decl {
-                kind: DeclKind::Control,
-                span,
-                ..
-            }) => {
-                let line = self.line(span);
-                let d = Diagnostic::error("E012", id.span, "der() applied to a control")
-                    .with_label("only states have derivatives")
-                    .with_secondary(span, format!("'{}' is declared here as a control", id.name))
-                    .with_help(format!("to model actuator dynamics, move '{}' to states {{ }} and add a control for its command", id.name));
-                let _ = line;
-                self.diags.push(d);
-                return;
-            }
-            Some(d) => {
-                let extra = if d.kind == DeclKind::Static {
-                    "; its derivative is zero by definition"
-                } else {
-                    ""
-                };
-                self.err(
-                    "E013",
-                    id.span,
-                    format!(
-                        "der() applied to '{}', {} {}{extra}",
-                        id.name,
-                        d.kind.article(),
-                        d.kind.noun()
-                    ),
-                );
-                return;
-            }
-            None => {
-                self.unknown_name(id, &Scope::default());
-                return;
-            }
+        let Some(state) = self.der_target(id, &Scope::default()) else {
+            return;
         };
         if let Some(prev) = seen[state] {
             let line = self.line(prev.span);

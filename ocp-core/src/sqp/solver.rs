@@ -594,20 +594,10 @@ pub fn solve(
             v
         };
         cur = next;
-        if let Err(e) = nlp.gradient(&cur.x, &mut g) {
-            let mut r = done_best(
-                SqpStatus::NumericalError,
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
-            );
-            r.message = Some(e.to_string());
-            return finish(nlp, r, &cl, &cu, &log);
-        }
-        if let Err(e) = nlp.jacobian(&cur.x, &mut jv) {
+        if let Err(e) = nlp
+            .gradient(&cur.x, &mut g)
+            .and_then(|_| nlp.jacobian(&cur.x, &mut jv))
+        {
             let mut r = done_best(
                 SqpStatus::NumericalError,
                 result,
