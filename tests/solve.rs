@@ -61,3 +61,132 @@ fn goddard_reaches_the_cops_altitude() {
     let h = j["objective"].as_f64().unwrap();
     assert!((h - 1.012_837).abs() < 2e-5 * 1.012_837, "h(tf) = {h}");
 }
+
+fn ocp(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ocp"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Tags open and close in order (a small well-formedness check for our SVG).
+fn well_formed(svg: &str) -> bool {
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let Some(j) = rest.find('>') else {
+            return false;
+        };
+        let tag = &rest[..j];
+        rest = &rest[j + 1..];
+        if tag.starts_with('?') || tag.starts_with('!') {
+            continue;
+        }
+        let name: String = tag
+            .trim_start_matches('/')
+            .chars()
+            .take_while(|c| c.is_alphanumeric())
+            .collect();
+        if tag.starts_with('/') {
+            if stack.pop().as_deref() != Some(name.as_str()) {
+                return false;
+            }
+        } else if !tag.ends_with('/') {
+            stack.push(name);
+        }
+    }
+    stack.is_empty()
+}
+
+#[test]
+fn out_dir_files_exist_parse_and_restart_a_solve() {
+    let dir = std::env::temp_dir().join(format!("ocp-out-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = ocp(&["solve", "models/brachistochrone.ocp", "--quiet", "--out", d]);
+    assert_eq!(code, 0, "{out}{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["problem"], "brachistochrone");
+    let sol: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
+    let t = sol["dense"]["t"].as_array().unwrap();
+    assert_eq!(t.len(), 400);
+    // the dense states end at the final conditions x = 10, y = 5
+    let x = sol["dense"]["states"]["x"].as_array().unwrap();
+    assert!((x.last().unwrap().as_f64().unwrap() - 10.0).abs() < 1e-3);
+    let csv = std::fs::read_to_string(dir.join("solution.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "t,x,y,v,theta");
+    assert_eq!(csv.lines().count(), 401);
+    for f in ["trajectory.svg", "states.svg", "controls.svg"] {
+        let s = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(
+            s.starts_with("<svg") && well_formed(&s),
+            "{f} is not well-formed"
+        );
+    }
+    // no temporary files are left behind
+    assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .contains(".tmp")));
+    // the solution restarts a solve
+    let j = solve_json(&[
+        "models/brachistochrone.ocp",
+        "--guess",
+        dir.join("solution.json").to_str().unwrap(),
+    ]);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 1.801_603_122_5).abs() < 1e-6 * 1.8016);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_guess_files_and_unwritable_out_give_clear_errors() {
+    let dir = std::env::temp_dir().join(format!("ocp-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, "{ not json").unwrap();
+    let (code, _, err) = ocp(&[
+        "solve",
+        "models/brachistochrone.ocp",
+        "--guess",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("is not valid JSON"), "{err}");
+    std::fs::write(
+        &bad,
+        r#"{"dense": {"t": [0, 1], "states": {"x": [0, "a"]}}}"#,
+    )
+    .unwrap();
+    let (code, _, err) = ocp(&[
+        "solve",
+        "models/brachistochrone.ocp",
+        "--guess",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("dense.states.x is not a list of numbers"),
+        "{err}"
+    );
+    // a file where the folder should be
+    let blocker = dir.join("file");
+    std::fs::write(&blocker, "x").unwrap();
+    let (code, _, err) = ocp(&[
+        "solve",
+        "models/brachistochrone.ocp",
+        "--out",
+        blocker.join("sub").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot create the output folder"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -3,6 +3,7 @@
 pub mod nlp;
 pub mod problem;
 pub mod qp;
+pub mod report;
 pub mod seed;
 pub mod solve;
 pub mod sparse;

@@ -113,9 +113,20 @@ pub fn run(args: &mut Args) -> Result<i32> {
         .map(|s| s.parse::<usize>().context("--nodes takes an integer"))
         .transpose()?;
     let quiet = args.flag("--quiet");
+    let out_dir = args.value("--out")?;
     let json = args.flag("--json");
     let file = args.next_positional().context("solve needs a model file")?;
     std::mem::replace(args, Args::new(vec![])).finish()?;
+    if let Some(dir) = &out_dir {
+        // fail before the solve, not after it
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the output folder '{dir}'"))?;
+        let probe =
+            std::path::Path::new(dir).join(format!(".ocp-write-test-{}", std::process::id()));
+        std::fs::write(&probe, b"")
+            .with_context(|| format!("cannot write to the output folder '{dir}'"))?;
+        let _ = std::fs::remove_file(&probe);
+    }
     let compiled = match ocp_dsl::compile_file(std::path::Path::new(&file), &sets) {
         Ok(c) => c,
         Err(ocp_dsl::DslError::Invalid { rendered, .. }) => {
@@ -161,7 +172,8 @@ pub fn run(args: &mut Args) -> Result<i32> {
             }
             seed.guess
         }
-        other => bail!("unknown guess '{other}': use pso, linear or spline"),
+        path if path.ends_with(".json") => file_guess(model, path)?,
+        other => bail!("unknown guess '{other}': use pso, linear, spline or a solution .json file"),
     };
     let t_seed = t_seed.elapsed().as_secs_f64();
     let mut backend = qp::backend(&opts.qp).with_context(|| {
@@ -184,16 +196,125 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let sol = solve(model, &guess, &so, backend.as_mut())?;
     let total = t_start.elapsed().as_secs_f64();
     let info = model.info();
+    let summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
+    if let Some(dir) = &out_dir {
+        write_outputs(model, &sol, &summary, std::path::Path::new(dir))?;
+    }
     if json {
-        println!(
-            "{}",
-            summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total)
-        );
+        println!("{summary}");
     } else {
         print_summary(model, &sol, &kind, t_parse, t_seed, total);
+        if let Some(dir) = &out_dir {
+            println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
+        }
     }
     let _ = info;
     Ok(if sol.status.is_success() { 0 } else { 3 })
+}
+
+fn write_outputs(
+    model: &dyn OcpModel,
+    sol: &OcpSolution,
+    summary: &str,
+    dir: &std::path::Path,
+) -> Result<()> {
+    use ocp_core::report;
+    let d = report::dense(sol, 400);
+    let w = |name: &str, bytes: &[u8]| {
+        report::write_atomic(&dir.join(name), bytes)
+            .with_context(|| format!("cannot write {}", dir.join(name).display()))
+    };
+    w("summary.json", format!("{summary}\n").as_bytes())?;
+    let sj = report::solution_json(model, sol, &d);
+    w(
+        "solution.json",
+        serde_json::to_string_pretty(&sj)?.as_bytes(),
+    )?;
+    w("solution.csv", report::solution_csv(model, &d).as_bytes())?;
+    if let Some(svg) = report::trajectory_svg(model, sol, &d) {
+        w("trajectory.svg", svg.as_bytes())?;
+    }
+    w("states.svg", report::states_svg(model, &d).as_bytes())?;
+    w("controls.svg", report::controls_svg(model, &d).as_bytes())?;
+    Ok(())
+}
+
+/// A guess from a previous `solution.json`: its dense samples, linearly
+/// interpolated in normalized time, and its static variables.
+fn file_guess<'a>(model: &'a dyn OcpModel, path: &str) -> Result<InitialGuess<'a>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the guess file '{path}'"))?;
+    let j: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("the guess file '{path}' is not valid JSON"))?;
+    let info = model.info();
+    let dense = j.get("dense").with_context(|| {
+        format!("'{path}' has no \"dense\" section (write it with ocp solve --out)")
+    })?;
+    let t: Vec<f64> = serde_json::from_value(dense["t"].clone())
+        .with_context(|| format!("'{path}': dense.t is not a list of numbers"))?;
+    if t.len() < 2 || t.windows(2).any(|w| !(w[0] < w[1])) {
+        bail!("'{path}': dense.t must increase and have at least two samples");
+    }
+    let column = |section: &str, name: &str| -> Result<Option<Vec<f64>>> {
+        match dense[section].get(name) {
+            None => Ok(None),
+            Some(v) => {
+                let col: Vec<f64> = serde_json::from_value(v.clone()).with_context(|| {
+                    format!("'{path}': dense.{section}.{name} is not a list of numbers")
+                })?;
+                if col.len() != t.len() || col.iter().any(|x| !x.is_finite()) {
+                    bail!(
+                        "'{path}': dense.{section}.{name} must have {} finite values",
+                        t.len()
+                    );
+                }
+                Ok(Some(col))
+            }
+        }
+    };
+    let xs: Vec<Option<Vec<f64>>> = info
+        .states
+        .iter()
+        .map(|v| column("states", &v.name))
+        .collect::<Result<_>>()?;
+    let us: Vec<Option<Vec<f64>>> = info
+        .controls
+        .iter()
+        .map(|v| column("controls", &v.name))
+        .collect::<Result<_>>()?;
+    let base = default_guess(model);
+    let mut statics = base.statics.clone();
+    for (m, v) in info.statics.iter().enumerate() {
+        if let Some(x) = j["statics"].get(&v.name).and_then(|x| x.as_f64()) {
+            statics[m] = x.clamp(v.lower, v.upper);
+        }
+    }
+    let (t0, tf) = (t[0], t[t.len() - 1]);
+    let tt = t.clone();
+    let at = move |col: &[f64], tau: f64| {
+        let s = t0 + tau.clamp(0.0, 1.0) * (tf - t0);
+        let k = tt.partition_point(|&x| x <= s).clamp(1, tt.len() - 1);
+        let w = (s - tt[k - 1]) / (tt[k] - tt[k - 1]);
+        col[k - 1] + w * (col[k] - col[k - 1])
+    };
+    let trajectory = move |tau: f64| {
+        let (mut x, mut u) = (base.trajectory)(tau);
+        for (c, col) in xs.iter().enumerate() {
+            if let Some(col) = col {
+                x[c] = at(col, tau);
+            }
+        }
+        for (c, col) in us.iter().enumerate() {
+            if let Some(col) = col {
+                u[c] = at(col, tau);
+            }
+        }
+        (x, u)
+    };
+    Ok(InitialGuess {
+        statics,
+        trajectory: Box::new(trajectory),
+    })
 }
 
 pub fn summary_json(
