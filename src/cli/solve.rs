@@ -252,7 +252,10 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &str) -> Result<InitialGuess<'a
     })?;
     let t: Vec<f64> = serde_json::from_value(dense["t"].clone())
         .with_context(|| format!("'{path}': dense.t is not a list of numbers"))?;
-    if t.len() < 2 || t.windows(2).any(|w| !(w[0] < w[1])) {
+    if t.len() < 2
+        || t.windows(2)
+            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
+    {
         bail!("'{path}': dense.t must increase and have at least two samples");
     }
     let column = |section: &str, name: &str| -> Result<Option<Vec<f64>>> {
