@@ -190,3 +190,19 @@ fn bad_guess_files_and_unwritable_out_give_clear_errors() {
     assert!(err.contains("cannot create the output folder"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn bench_prints_the_table_of_guesses() {
+    let (code, out, err) = ocp(&["bench", "models/brachistochrone.ocp", "--repeat", "1"]);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<&str> = out
+        .lines()
+        .filter(|l| l.starts_with("linear") || l.starts_with("spline"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    for r in rows {
+        // the objective column is the cycloid time
+        let obj: f64 = r.split_whitespace().nth(1).unwrap().parse().unwrap();
+        assert!((obj - 1.80160).abs() < 1e-4, "{r}");
+    }
+}

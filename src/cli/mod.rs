@@ -1,6 +1,7 @@
 //! The command line: thin wrappers over the crates.
 
 mod args;
+mod bench;
 mod check;
 mod solve;
 
@@ -13,6 +14,7 @@ pub fn run(argv: Vec<String>) -> i32 {
     let r = match cmd.as_deref() {
         Some("check") => check::run(&mut args),
         Some("solve") => solve::run(&mut args),
+        Some("bench") => bench::run(&mut args),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{USAGE}");
             Ok(0)
@@ -42,4 +44,7 @@ commands:
              [--solver key=value]... [--json] [--quiet]
         solve the problem; exit 0 when solved, 3 when the solver stopped
         without a solution, 1 for an invalid model, 2 for a bad command line
+  solve ... --out DIR   also write summary.json, solution.json, solution.csv and SVG plots
+  bench FILE [--repeat R] [--nodes N] [--solver key=value]...
+        solve with each guess (linear, spline, pso) R times; print the table of medians
 ";

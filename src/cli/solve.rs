@@ -149,32 +149,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
             "linear".into()
         }
     });
-    let guess: InitialGuess = match kind.as_str() {
-        "linear" => default_guess(model),
-        "spline" => spline_guess(model),
-        "pso" => {
-            let spec = model
-                .info()
-                .seed
-                .as_ref()
-                .context("--guess pso needs a seed pso { } block in the model")?;
-            let mut ps = PsoSettings::from_spec(spec);
-            if let Some(r) = rng {
-                ps.rng = r;
-            }
-            ps.print = !quiet && !json;
-            let seed = pso_seed(model, &ps)?;
-            if !quiet && !json {
-                eprintln!(
-                    "pso: path length {:.3}, violation {:.2e}, fitness {:.4}",
-                    seed.length, seed.violation, seed.fitness
-                );
-            }
-            seed.guess
-        }
-        path if path.ends_with(".json") => file_guess(model, path)?,
-        other => bail!("unknown guess '{other}': use pso, linear, spline or a solution .json file"),
-    };
+    let guess = make_guess(model, &kind, rng, quiet || json)?;
     let t_seed = t_seed.elapsed().as_secs_f64();
     let mut backend = qp::backend(&opts.qp).with_context(|| {
         format!(
@@ -183,16 +158,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
             qp::backends().join(", ")
         )
     })?;
-    let so = SolveOptions {
-        mesh: Mesh::uniform(
-            opts.segments,
-            opts.nodes.div_ceil(opts.segments.max(1)).max(1),
-        ),
-        gpm: GpmSettings {
-            scaling: opts.scaling,
-        },
-        sqp: opts.sqp.clone(),
-    };
+    let so = solve_options(&opts);
     let sol = solve(model, &guess, &so, backend.as_mut())?;
     let total = t_start.elapsed().as_secs_f64();
     let info = model.info();
@@ -210,6 +176,55 @@ pub fn run(args: &mut Args) -> Result<i32> {
     }
     let _ = info;
     Ok(if sol.status.is_success() { 0 } else { 3 })
+}
+
+/// The mesh, transcription and SQP settings of the options.
+pub fn solve_options(opts: &Options) -> SolveOptions {
+    SolveOptions {
+        mesh: Mesh::uniform(
+            opts.segments,
+            opts.nodes.div_ceil(opts.segments.max(1)).max(1),
+        ),
+        gpm: GpmSettings {
+            scaling: opts.scaling,
+        },
+        sqp: opts.sqp.clone(),
+    }
+}
+
+/// The initial guess named on the command line.
+pub fn make_guess<'a>(
+    model: &'a dyn OcpModel,
+    kind: &str,
+    rng: Option<u64>,
+    quiet: bool,
+) -> Result<InitialGuess<'a>> {
+    Ok(match kind {
+        "linear" => default_guess(model),
+        "spline" => spline_guess(model),
+        "pso" => {
+            let spec = model
+                .info()
+                .seed
+                .as_ref()
+                .context("--guess pso needs a seed pso { } block in the model")?;
+            let mut ps = PsoSettings::from_spec(spec);
+            if let Some(r) = rng {
+                ps.rng = r;
+            }
+            ps.print = !quiet;
+            let seed = pso_seed(model, &ps)?;
+            if !quiet {
+                eprintln!(
+                    "pso: path length {:.3}, violation {:.2e}, fitness {:.4}",
+                    seed.length, seed.violation, seed.fitness
+                );
+            }
+            seed.guess
+        }
+        path if path.ends_with(".json") => file_guess(model, path)?,
+        other => bail!("unknown guess '{other}': use pso, linear, spline or a solution .json file"),
+    })
 }
 
 fn write_outputs(
