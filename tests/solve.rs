@@ -206,3 +206,38 @@ fn bench_prints_the_table_of_guesses() {
         assert!((obj - 1.80160).abs() < 1e-4, "{r}");
     }
 }
+
+#[test]
+fn verification_of_the_brachistochrone_matches_the_closed_form() {
+    let dir = std::env::temp_dir().join(format!("ocp-verify-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let j = solve_json(&["models/brachistochrone.ocp", "--out", d]);
+    let v = &j["verification"];
+    // re-simulating the interpolated controls (adaptive RK, rtol 1e-9) lands
+    // on the final conditions x = 10, y = 5 of the cycloid: 1e-5 covers the
+    // 40-point interpolation of a smooth control
+    let fe: Vec<f64> = serde_json::from_value(v["resim_final_error"].clone()).unwrap();
+    assert!(fe.iter().all(|e| *e < 1e-5), "final-state errors {fe:?}");
+    assert!(v["resim_completed"].as_bool().unwrap());
+    let ode: Vec<f64> = serde_json::from_value(v["ode_error"].clone()).unwrap();
+    assert!(ode[0] < 1e-6, "ODE error {ode:?}");
+    // the same report from the saved solution
+    let (code, out, err) = ocp(&[
+        "verify",
+        dir.join("solution.json").to_str().unwrap(),
+        "models/brachistochrone.ocp",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(r["ode_error"], v["ode_error"]);
+    // a solution of another model is refused
+    let (code, _, err) = ocp(&[
+        "verify",
+        dir.join("solution.json").to_str().unwrap(),
+        "models/auv.ocp",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("does not match the model"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -9,5 +9,6 @@ pub mod solve;
 pub mod sparse;
 pub mod sqp;
 pub mod transcription;
+pub mod verify;
 
 pub use problem::{OcpModel, ProblemInfo};

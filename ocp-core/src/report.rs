@@ -102,6 +102,7 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
         "mesh": sol.mesh.intervals.iter().map(|iv| json!({"start": iv.start, "end": iv.end, "points": iv.points})).collect::<Vec<_>>(),
         "nodes": {"t": node_t, "states": node_states, "t_controls": control_t, "controls": node_controls},
         "dense": {"t": d.t, "states": ds, "controls": dc},
+        "trajectory": serde_json::to_value(&sol.trajectory).unwrap_or(Value::Null),
     })
 }
 

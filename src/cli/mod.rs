@@ -4,6 +4,7 @@ mod args;
 mod bench;
 mod check;
 mod solve;
+mod verify;
 
 pub use args::Args;
 
@@ -15,6 +16,7 @@ pub fn run(argv: Vec<String>) -> i32 {
         Some("check") => check::run(&mut args),
         Some("solve") => solve::run(&mut args),
         Some("bench") => bench::run(&mut args),
+        Some("verify") => verify::run(&mut args),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{USAGE}");
             Ok(0)
@@ -45,6 +47,9 @@ commands:
         solve the problem; exit 0 when solved, 3 when the solver stopped
         without a solution, 1 for an invalid model, 2 for a bad command line
   solve ... --out DIR   also write summary.json, solution.json, solution.csv and SVG plots
+  verify SOLUTION.json MODEL [--samples N] [--json]
+        re-run the checks between nodes (dense path constraints, re-simulation,
+        ODE error per interval) on a saved solution
   bench FILE [--repeat R] [--nodes N] [--solver key=value]...
         solve with each guess (linear, spline, pso) R times; print the table of medians
 ";

@@ -162,7 +162,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let sol = solve(model, &guess, &so, backend.as_mut())?;
     let total = t_start.elapsed().as_secs_f64();
     let info = model.info();
-    let summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
+    let report = ocp_core::verify::verify(model, &sol.trajectory, 100);
+    let mut summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
+    summary = add_verification(&summary, &report);
     if let Some(dir) = &out_dir {
         write_outputs(model, &sol, &summary, std::path::Path::new(dir))?;
     }
@@ -170,6 +172,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
         println!("{summary}");
     } else {
         print_summary(model, &sol, &kind, t_parse, t_seed, total);
+        print_verification(model, &report);
         if let Some(dir) = &out_dir {
             println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
         }
@@ -333,6 +336,61 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &str) -> Result<InitialGuess<'a
         statics,
         trajectory: Box::new(trajectory),
     })
+}
+
+pub fn add_verification(summary: &str, r: &ocp_core::verify::VerificationReport) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(summary).unwrap_or_default();
+    v["verification"] = serde_json::to_value(r).unwrap_or_default();
+    v.to_string()
+}
+
+pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::VerificationReport) {
+    let info = model.info();
+    println!(
+        "verify    between the nodes ({} samples per interval):",
+        r.samples_per_interval
+    );
+    if let Some(w) = &r.worst_path {
+        println!(
+            "  path     smallest margin {:+.3e} ({} at t = {:.4}){}",
+            w.margin,
+            w.name,
+            w.t,
+            if w.margin < -1e-6 {
+                "  VIOLATED between nodes"
+            } else {
+                ""
+            }
+        );
+    }
+    if let Some(w) = &r.worst_bound {
+        println!(
+            "  bounds   smallest margin {:+.3e} ({} at t = {:.4})",
+            w.margin, w.name, w.t
+        );
+    }
+    let fe = r.resim_final_error.iter().cloned().fold(0.0, f64::max);
+    let worst_state = r
+        .resim_final_error
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| info.states[i].name.as_str())
+        .unwrap_or("-");
+    println!(
+        "  resim    max deviation {:.3e} (relative), final-state error {fe:.3e} ({worst_state}){}",
+        r.resim_max_deviation,
+        if r.resim_completed {
+            ""
+        } else {
+            ", integration stopped early"
+        }
+    );
+    let oe = r.ode_error.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "  ode      largest relative error per interval {oe:.3e} ({} intervals)",
+        r.ode_error.len()
+    );
 }
 
 pub fn summary_json(

@@ -1,0 +1,292 @@
+//! Checks of a solution between the collocation nodes: path constraints and
+//! bounds on a dense grid of the interpolating polynomials, a re-simulation
+//! of the dynamics with the interpolated controls (adaptive Dormand-Prince
+//! Runge-Kutta), and a relative ODE error per mesh interval (the state from
+//! quadrature of the dynamics on a finer grid against the collocated state,
+//! as in the Patterson-Hager-Rao method).
+
+use crate::problem::OcpModel;
+use crate::transcription::legendre::lg_nodes_weights;
+use crate::transcription::Trajectory;
+use serde::{Deserialize, Serialize};
+
+/// The worst place of one check.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Margin {
+    /// Constraint or variable name.
+    pub name: String,
+    /// Smallest margin (negative: violated by that much).
+    pub margin: f64,
+    pub t: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VerificationReport {
+    /// Samples per mesh interval of the dense grid.
+    pub samples_per_interval: usize,
+    /// Per path constraint, its smallest margin on the dense grid.
+    pub path: Vec<Margin>,
+    /// The worst path constraint (None without path constraints).
+    pub worst_path: Option<Margin>,
+    /// The worst state or control bound on the dense grid.
+    pub worst_bound: Option<Margin>,
+    /// Largest deviation of the re-simulated states from the collocated
+    /// ones, relative to each state's scale (max(1, |bounds|)).
+    pub resim_max_deviation: f64,
+    /// Final-state error of the re-simulation, per state (absolute).
+    pub resim_final_error: Vec<f64>,
+    /// Whether the integrator reached tf.
+    pub resim_completed: bool,
+    /// Relative ODE error estimate per mesh interval.
+    pub ode_error: Vec<f64>,
+}
+
+fn margin_of(v: f64, lo: f64, hi: f64) -> f64 {
+    if !v.is_finite() {
+        return f64::NEG_INFINITY;
+    }
+    (v - lo).min(hi - v)
+}
+
+fn dynamics(
+    model: &dyn OcpModel,
+    x: &[f64],
+    u: &[f64],
+    s: &[f64],
+    t: f64,
+    z: &mut Vec<f64>,
+    out: &mut [f64],
+) -> Vec<f64> {
+    let nx = x.len();
+    z.clear();
+    z.extend_from_slice(x);
+    z.extend_from_slice(u);
+    z.extend_from_slice(s);
+    z.push(t);
+    model.point(z, out);
+    out[..nx].to_vec()
+}
+
+/// Runs every check on `traj`.
+pub fn verify(
+    model: &dyn OcpModel,
+    traj: &Trajectory,
+    samples_per_interval: usize,
+) -> VerificationReport {
+    let info = model.info();
+    let d = info.dims();
+    let (t0, tf) = (traj.t0, traj.tf);
+    let span = tf - t0;
+    let mut out = vec![0.0; d.point_outputs()];
+    let mut z = Vec::with_capacity(d.point_inputs());
+    let mut path: Vec<Margin> = info
+        .path
+        .iter()
+        .map(|c| Margin {
+            name: c.name.clone(),
+            margin: f64::INFINITY,
+            t: t0,
+        })
+        .collect();
+    let mut worst_bound: Option<Margin> = None;
+    let spi = samples_per_interval.max(2);
+    for iv in &traj.intervals {
+        for k in 0..=spi {
+            let frac = iv.start + (iv.end - iv.start) * k as f64 / spi as f64;
+            let t = t0 + span * frac;
+            let x = traj.state_at(t);
+            let u = traj.control_at(t);
+            let _ = dynamics(model, &x, &u, &traj.statics, t, &mut z, &mut out);
+            for (p, c) in info.path.iter().enumerate() {
+                let m = margin_of(out[d.nx + p], c.lower, c.upper);
+                if m < path[p].margin {
+                    path[p].margin = m;
+                    path[p].t = t;
+                }
+            }
+            for (v, val) in info
+                .states
+                .iter()
+                .zip(&x)
+                .chain(info.controls.iter().zip(&u))
+            {
+                let m = margin_of(*val, v.lower, v.upper);
+                if worst_bound.as_ref().is_none_or(|w| m < w.margin) {
+                    worst_bound = Some(Margin {
+                        name: v.name.clone(),
+                        margin: m,
+                        t,
+                    });
+                }
+            }
+        }
+    }
+    let worst_path = path
+        .iter()
+        .min_by(|a, b| a.margin.total_cmp(&b.margin))
+        .cloned();
+
+    // re-simulation: Dormand-Prince 5(4) with error control
+    let scale: Vec<f64> = info
+        .states
+        .iter()
+        .map(|v| {
+            [1.0, v.lower.abs(), v.upper.abs()]
+                .into_iter()
+                .filter(|x| x.is_finite())
+                .fold(1.0, f64::max)
+        })
+        .collect();
+    let (rtol, atol) = (1e-9, 1e-10);
+    let mut t = t0;
+    let mut x = traj.state_at(t0);
+    let mut h = span / 1000.0;
+    let mut dev: f64 = 0.0;
+    let mut steps = 0;
+    let f = |t: f64, x: &[f64], z: &mut Vec<f64>, out: &mut [f64]| {
+        let u = traj.control_at(t);
+        dynamics(model, x, &u, &traj.statics, t, z, out)
+    };
+    const A: [[f64; 6]; 6] = [
+        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+    ];
+    const C: [f64; 6] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+    const E: [f64; 7] = [
+        71.0 / 57600.0,
+        0.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    ];
+    let nx = d.nx;
+    let mut completed = true;
+    while t < tf && span > 0.0 {
+        if steps > 200_000 || !h.is_finite() || h < 1e-14 * span {
+            completed = false;
+            break;
+        }
+        h = h.min(tf - t);
+        let mut k: Vec<Vec<f64>> = Vec::with_capacity(7);
+        k.push(f(t, &x, &mut z, &mut out));
+        for s in 0..6 {
+            let xs: Vec<f64> = (0..nx)
+                .map(|i| x[i] + h * (0..=s).map(|j| A[s][j] * k[j][i]).sum::<f64>())
+                .collect();
+            k.push(f(t + C[s] * h, &xs, &mut z, &mut out));
+        }
+        let xn: Vec<f64> = (0..nx)
+            .map(|i| x[i] + h * (0..6).map(|j| A[5][j] * k[j][i]).sum::<f64>())
+            .collect();
+        let err = (0..nx)
+            .map(|i| {
+                let e = h * (0..7).map(|j| E[j] * k[j][i]).sum::<f64>();
+                let sc = atol + rtol * x[i].abs().max(xn[i].abs());
+                (e / sc).powi(2)
+            })
+            .sum::<f64>()
+            .sqrt()
+            / (nx.max(1) as f64).sqrt();
+        steps += 1;
+        if err <= 1.0 && err.is_finite() {
+            t += h;
+            x = xn;
+            let xc = traj.state_at(t);
+            for i in 0..nx {
+                dev = dev.max((x[i] - xc[i]).abs() / scale[i]);
+            }
+        }
+        let fac = if err > 0.0 && err.is_finite() {
+            0.9 * err.powf(-0.2)
+        } else if err.is_finite() {
+            5.0
+        } else {
+            0.1
+        };
+        h *= fac.clamp(0.1, 5.0);
+    }
+    let resim_final_error: Vec<f64> = (0..nx)
+        .map(|i| (x[i] - traj.final_state[i]).abs())
+        .collect();
+
+    // ODE error per interval: quadrature of f along the collocated polynomial
+    let (gq, gw) = lg_nodes_weights(8);
+    let ode_error = traj
+        .intervals
+        .iter()
+        .map(|iv| {
+            let n_check = iv.tau.len() + 1;
+            let ta = t0 + span * iv.start;
+            let tb = t0 + span * iv.end;
+            let xa = traj.state_at(ta);
+            let xmax = (0..=n_check)
+                .flat_map(|j| traj.state_at(ta + (tb - ta) * j as f64 / n_check as f64))
+                .fold(1.0f64, |a, v| a.max(v.abs()));
+            let mut worst: f64 = 0.0;
+            let mut integral = vec![0.0; nx];
+            let mut prev = ta;
+            for j in 1..=n_check {
+                let tj = ta + (tb - ta) * j as f64 / n_check as f64;
+                // 8-point Gauss on [prev, tj]
+                for (q, w) in gq.iter().zip(&gw) {
+                    let s = prev + (tj - prev) * (q + 1.0) / 2.0;
+                    let fx = dynamics(
+                        model,
+                        &traj.state_at(s),
+                        &traj.control_at(s),
+                        &traj.statics,
+                        s,
+                        &mut z,
+                        &mut out,
+                    );
+                    for i in 0..nx {
+                        integral[i] += w * (tj - prev) / 2.0 * fx[i];
+                    }
+                }
+                prev = tj;
+                let xc = traj.state_at(tj);
+                for i in 0..nx {
+                    worst = worst.max((xa[i] + integral[i] - xc[i]).abs() / (1.0 + xmax));
+                }
+            }
+            worst
+        })
+        .collect();
+    VerificationReport {
+        samples_per_interval: spi,
+        path,
+        worst_path,
+        worst_bound,
+        resim_max_deviation: dev,
+        resim_final_error,
+        resim_completed: completed,
+        ode_error,
+    }
+}

@@ -1,0 +1,62 @@
+use super::args::{parse_sets, Args};
+use super::solve::print_verification;
+use anyhow::{Context, Result};
+use ocp_core::transcription::Trajectory;
+use ocp_core::OcpModel;
+
+/// `ocp verify SOLUTION.json MODEL`: the checks between nodes of a saved solution.
+pub fn run(args: &mut Args) -> Result<i32> {
+    let sets = parse_sets(&args.values("--set")?)?;
+    let samples: usize = args
+        .value("--samples")?
+        .map(|s| s.parse().context("--samples takes an integer"))
+        .transpose()?
+        .unwrap_or(100);
+    let json = args.flag("--json");
+    let sol_path = args
+        .next_positional()
+        .context("verify needs a solution.json file and a model file")?;
+    let model_path = args
+        .next_positional()
+        .context("verify needs the model file after the solution")?;
+    std::mem::replace(args, Args::new(vec![])).finish()?;
+    let compiled = match ocp_dsl::compile_file(std::path::Path::new(&model_path), &sets) {
+        Ok(c) => c,
+        Err(ocp_dsl::DslError::Invalid { rendered, .. }) => {
+            eprint!("{rendered}");
+            return Ok(1);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let text =
+        std::fs::read_to_string(&sol_path).with_context(|| format!("cannot read '{sol_path}'"))?;
+    let j: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("'{sol_path}' is not valid JSON"))?;
+    let mut traj: Trajectory =
+        serde_json::from_value(j["trajectory"].clone()).with_context(|| {
+            format!("'{sol_path}' has no valid \"trajectory\" (write it with ocp solve --out)")
+        })?;
+    let d = compiled.model.info().dims();
+    if traj.final_state.len() != d.nx || traj.statics.len() != d.ns || traj.intervals.is_empty() {
+        anyhow::bail!(
+            "'{sol_path}' does not match the model '{model_path}' (states, statics or mesh differ)"
+        );
+    }
+    for iv in &traj.intervals {
+        if iv.states.iter().any(|s| s.len() != d.nx)
+            || iv.controls.iter().any(|c| c.len() != d.nu)
+            || iv.tau.len() != iv.states.len()
+            || iv.controls.len() + 1 != iv.tau.len()
+        {
+            anyhow::bail!("'{sol_path}' does not match the model '{model_path}'");
+        }
+    }
+    traj.prepare();
+    let r = ocp_core::verify::verify(&compiled.model, &traj, samples);
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        print_verification(&compiled.model, &r);
+    }
+    Ok(0)
+}
