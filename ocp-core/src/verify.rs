@@ -22,7 +22,8 @@ pub struct Margin {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VerificationReport {
-    /// Samples per mesh interval of the dense grid.
+    /// Samples per mesh interval of the dense grid (at the midpoints of
+    /// equal sub-intervals, so never at an interval end).
     pub samples_per_interval: usize,
     /// Per path constraint, its smallest margin on the dense grid.
     pub path: Vec<Margin>,
@@ -90,9 +91,11 @@ pub fn verify(
         .collect();
     let mut worst_bound: Option<Margin> = None;
     let spi = samples_per_interval.max(2);
+    // samples strictly inside each interval: the Gauss controls are not
+    // defined at the interval ends (the polynomial would be extrapolated)
     for iv in &traj.intervals {
-        for k in 0..=spi {
-            let frac = iv.start + (iv.end - iv.start) * k as f64 / spi as f64;
+        for k in 0..spi {
+            let frac = iv.start + (iv.end - iv.start) * (k as f64 + 0.5) / spi as f64;
             let t = t0 + span * frac;
             let x = traj.state_at(t);
             let u = traj.control_at(t);
