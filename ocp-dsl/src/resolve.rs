@@ -1279,7 +1279,7 @@ impl<'a> Resolver<'a> {
                     })
                 }
                 _ => {
-                    if let Some(b) = builtins::lookup(&id.name) {
+                    if builtins::lookup(&id.name).is_some() {
                         self.err(
                             "E020",
                             id.span,
@@ -1288,7 +1288,6 @@ impl<'a> Resolver<'a> {
                                 id.name
                             ),
                         );
-                        let _ = b;
                     } else {
                         self.unknown_name(id, sc);
                     }
@@ -2320,7 +2319,6 @@ impl<'a> Resolver<'a> {
         ctx: Ctx,
         sc: &Scope,
     ) -> Option<L> {
-        let target = self.snippet(f.span);
         if args.len() != 1 {
             self.err(
                 "E026",
@@ -2380,7 +2378,6 @@ impl<'a> Resolver<'a> {
                 return None;
             }
         }
-        let _ = target;
         self.lower(f, Ctx::At(end), sc)
     }
 

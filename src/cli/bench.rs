@@ -97,6 +97,5 @@ pub fn run(args: &mut Args) -> Result<i32> {
             red(totals[1])
         );
     }
-    let _ = model.info();
     Ok(0)
 }

@@ -161,7 +161,6 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let so = solve_options(&opts);
     let sol = solve(model, &guess, &so, backend.as_mut())?;
     let total = t_start.elapsed().as_secs_f64();
-    let info = model.info();
     let report = ocp_core::verify::verify(model, &sol.trajectory, 100);
     let mut summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
     summary = add_verification(&summary, &report);
@@ -177,7 +176,6 @@ pub fn run(args: &mut Args) -> Result<i32> {
             println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
         }
     }
-    let _ = info;
     Ok(if sol.status.is_success() { 0 } else { 3 })
 }
 

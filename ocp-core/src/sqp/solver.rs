@@ -368,7 +368,7 @@ pub fn solve(
         // second-order correction before the region shrinks
         let lo: Vec<f64> = (0..m).map(|i| cl[i] - cur.c[i]).collect();
         let hi: Vec<f64> = (0..m).map(|i| cu[i] - cur.c[i]).collect();
-        let mut accepted: Option<(Point, Vec<f64>, f64)> = None;
+        let mut accepted: Option<(Point, Vec<f64>)> = None;
         let mut qp_message = String::new();
         let mut rejections = 0;
         while accepted.is_none() {
@@ -492,7 +492,7 @@ pub fn solve(
             if dn <= 1e-15 * (1.0 + norm_inf(&cur.x)) || pred <= 1e-15 * (1.0 + phi0.abs()) {
                 // the model sees no progress: take the (tiny) step and let the test above decide
                 if let Ok(p) = eval(cur.x.iter().zip(&d).map(|(x, dx)| x + dx).collect()) {
-                    accepted = Some((p, lam_qp, dn));
+                    accepted = Some((p, lam_qp));
                 } else {
                     delta *= 0.25;
                     rejections += 1;
@@ -517,7 +517,7 @@ pub fn solve(
                     } else if ratio < 0.25 {
                         delta = (0.5 * delta).max(1e-12);
                     }
-                    accepted = Some((p, lam_qp, dn));
+                    accepted = Some((p, lam_qp));
                     continue;
                 }
                 // second-order correction with the constraint values at x + d
@@ -543,7 +543,7 @@ pub fn solve(
                                     delta = (2.0 * delta).min(1e6);
                                 }
                                 flags.push('s');
-                                accepted = Some((ps, s2.y, norm_inf(&s2.d)));
+                                accepted = Some((ps, s2.y));
                                 continue;
                             }
                         }
@@ -554,7 +554,7 @@ pub fn solve(
             rejections += 1;
             flags.push('r');
         }
-        let Some((next, lam_new, dn)) = accepted else {
+        let Some((next, lam_new)) = accepted else {
             let near = pr <= 100.0 * settings.constr_tol
                 && du <= 100.0 * settings.tol
                 && comp <= 100.0 * settings.tol;
@@ -579,14 +579,11 @@ pub fn solve(
             }
             return finish(nlp, r, &cl, &cu, &log);
         };
-        let alpha = 1.0;
         let step: Vec<f64> = (0..n).map(|j| next.x[j] - cur.x[j]).collect();
         let sn = norm_inf(&step);
-        let _ = dn;
         // the multipliers take the QP's (full) estimate
         lambda.copy_from_slice(&lam_new);
-        let _ = alpha;
-        last_step = (sn, alpha);
+        last_step = (sn, 1.0);
         let g_old = g.clone();
         let jt_old = {
             let mut v = vec![0.0; n];

@@ -761,7 +761,6 @@ impl<'m> Gpm<'m> {
     ) -> Result<(), EvalError> {
         let l = &self.layout;
         let (nx, nu, ns, np, nq) = (l.nx, l.nu, l.ns, l.n_path, l.nq);
-        let nz = nx + nu + ns + 1;
         let nv = nx + nu + ns;
         let (t0, tf) = self.ends(x);
         let alpha = 0.5 * (tf - t0);
@@ -847,7 +846,6 @@ impl<'m> Gpm<'m> {
                     }
                 }
             }
-            let _ = nz;
         }
         w.hz = hz;
         w.weights = weights;

@@ -4,7 +4,6 @@
 
 use super::gpm::Gpm;
 use super::legendre::{barycentric_weights, interpolate};
-use crate::nlp::Nlp;
 
 /// A transcribed solution, in unscaled values, that can be evaluated at any time.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -67,7 +66,6 @@ impl Trajectory {
                 t
             })
             .collect();
-        let _ = gpm.n();
         Trajectory {
             t0,
             tf,
