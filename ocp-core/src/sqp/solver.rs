@@ -319,6 +319,7 @@ pub fn solve(
         if iter == settings.max_iter {
             let r = done_best(
                 SqpStatus::MaxIterations,
+                None,
                 result,
                 &best,
                 cur,
@@ -331,6 +332,7 @@ pub fn solve(
         if start.elapsed().as_secs_f64() > settings.time_limit {
             let r = done_best(
                 SqpStatus::TimeLimit,
+                None,
                 result,
                 &best,
                 cur,
@@ -344,8 +346,9 @@ pub fn solve(
         // --- the QP's Hessian
         if !bfgs {
             if let Err(e) = nlp.hessian(&cur.x, 1.0, &lambda, &mut hvals) {
-                let mut r = done_best(
+                let r = done_best(
                     SqpStatus::NumericalError,
+                    Some(e.to_string()),
                     result,
                     &best,
                     cur,
@@ -353,7 +356,6 @@ pub fn solve(
                     &zb,
                     start,
                 );
-                r.message = Some(e.to_string());
                 return finish(nlp, r, &cl, &cu, &log);
             }
             for (el, v) in elements.iter().zip(hvals.iter_mut()) {
@@ -470,16 +472,13 @@ pub fn solve(
                 if theta > settings.constr_tol && lin_red <= 1e-8 * theta.max(1.0) && nu >= 1e8 {
                     infeasible_steps += 1;
                     if infeasible_steps >= 3 {
-                        let mut r = done_best(
-                            SqpStatus::LocallyInfeasible,
-                            result,
+                        let r = done_best(SqpStatus::LocallyInfeasible, Some("the linearized constraints are inconsistent and no step reduces their violation".into()), result,
                             &best,
                             cur,
                             &lambda,
                             &zb,
                             start,
                         );
-                        r.message = Some("the linearized constraints are inconsistent and no step reduces their violation".into());
                         return finish(nlp, r, &cl, &cu, &log);
                     }
                 }
@@ -573,10 +572,8 @@ pub fn solve(
             } else {
                 SqpStatus::QpFailed
             };
-            let mut r = done_best(status, result, &best, cur, &lambda, &zb, start);
-            if !qp_message.is_empty() {
-                r.message = Some(qp_message);
-            }
+            let message = (!qp_message.is_empty()).then_some(qp_message);
+            let r = done_best(status, message, result, &best, cur, &lambda, &zb, start);
             return finish(nlp, r, &cl, &cu, &log);
         };
         let step: Vec<f64> = (0..n).map(|j| next.x[j] - cur.x[j]).collect();
@@ -595,8 +592,9 @@ pub fn solve(
             .gradient(&cur.x, &mut g)
             .and_then(|_| nlp.jacobian(&cur.x, &mut jv))
         {
-            let mut r = done_best(
+            let r = done_best(
                 SqpStatus::NumericalError,
+                Some(e.to_string()),
                 result,
                 &best,
                 cur,
@@ -604,7 +602,6 @@ pub fn solve(
                 &zb,
                 start,
             );
-            r.message = Some(e.to_string());
             return finish(nlp, r, &cl, &cu, &log);
         }
         jac.fill(&jv);
@@ -623,6 +620,7 @@ pub fn solve(
 
 fn done_best(
     status: SqpStatus,
+    message: Option<String>,
     mut r: SqpResult,
     best: &Option<(f64, f64, Vec<f64>, Vec<f64>)>,
     cur: Point,
@@ -631,6 +629,7 @@ fn done_best(
     start: Instant,
 ) -> SqpResult {
     r.status = status;
+    r.message = message;
     match best {
         Some((_, f, x, l)) => {
             r.x = x.clone();
