@@ -1,22 +1,14 @@
 //! End to end: `ocp solve` on problems with closed-form optima.
 
-use std::process::Command;
+mod common;
+use common::ocp;
 
 fn solve_json(args: &[&str]) -> serde_json::Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_ocp"))
-        .arg("solve")
-        .args(args)
-        .arg("--json")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "exit {:?}\n{stdout}\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut all = vec!["solve"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let (code, stdout, stderr) = ocp(&all);
+    assert_eq!(code, 0, "exit {code}\n{stdout}\n{stderr}");
     serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"))
 }
 
@@ -60,19 +52,6 @@ fn goddard_reaches_the_cops_altitude() {
     let j = solve_json(&["models/goddard.ocp"]);
     let h = j["objective"].as_f64().unwrap();
     assert!((h - 1.012_837).abs() < 2e-5 * 1.012_837, "h(tf) = {h}");
-}
-
-fn ocp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ocp"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 /// Tags open and close in order (a small well-formedness check for our SVG).
