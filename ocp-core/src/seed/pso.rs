@@ -487,6 +487,7 @@ pub fn pso_seed<'a>(
             .collect()
     };
     let states_info = info.states.clone();
+    let track: Vec<usize> = plane.iter().copied().chain(heading).collect();
     let trajectory = move |tau: f64| {
         let (mut x, u) = (base.trajectory)(tau);
         let target = tau.clamp(0.0, 1.0) * length;
@@ -515,6 +516,7 @@ pub fn pso_seed<'a>(
         guess: InitialGuess {
             statics,
             trajectory: Box::new(trajectory),
+            track,
         },
         waypoints: pts,
         length,

@@ -8,10 +8,10 @@ use crate::sparse::Assembler;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Makes a dense symmetric `k x k` matrix (row-major) positive definite:
-/// each eigenvalue below `rel * max(1, |largest|)` is replaced by its
-/// absolute value (at least that floor), which keeps the size of the
-/// curvature information that plain clipping throws away. Returns how many
-/// eigenvalues were changed.
+/// each eigenvalue below `rel * max(1, |largest|)` is clipped to that
+/// floor. (Replacing it by its absolute value instead was measured to slow
+/// the global phase: it adds curvature the problem does not have.) Returns
+/// how many eigenvalues were changed.
 pub fn convexify(h: &mut [f64], k: usize, rel: f64) -> usize {
     if k == 0 {
         return 0;
@@ -25,7 +25,7 @@ pub fn convexify(h: &mut [f64], k: usize, rel: f64) -> usize {
     let mut vals = eig.eigenvalues.clone();
     for v in vals.iter_mut() {
         if *v < floor {
-            *v = v.abs().max(floor);
+            *v = floor;
             raised += 1;
         }
     }
@@ -124,12 +124,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn convexify_flips_negative_curvature_and_keeps_positive_parts() {
+    fn convexify_clips_negative_curvature_and_keeps_positive_parts() {
         let mut h = vec![2.0, 0.0, 0.0, -3.0];
         let raised = convexify(&mut h, 2, 1e-8);
         assert_eq!(raised, 1);
         assert!((h[0] - 2.0).abs() < 1e-12);
-        assert!((h[3] - 3.0).abs() < 1e-12);
+        assert!(
+            (h[3] - 3e-8).abs() < 1e-15,
+            "clipped to 1e-8 * max |eigenvalue|"
+        );
         let mut z = vec![0.0; 4];
         convexify(&mut z, 2, 1e-8);
         assert!(z[0] > 0.0 && z[0] < 1e-6, "a zero matrix gets the floor");

@@ -1,5 +1,6 @@
 //! The sparse SQP: settings, status, Hessian handling and the driver.
 
+mod eqp;
 mod hessian;
 mod settings;
 mod solver;

@@ -3,6 +3,7 @@
 //! constraints are inconsistent. Every QP answer is checked (its status, and
 //! that the step is finite) before it is used.
 
+use super::eqp::{newton_step, ActiveSet};
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
@@ -200,12 +201,20 @@ pub fn solve(
         }
     }
     let mut hess = HessianAssembly::new(n, elements);
+    let mut hess_raw = HessianAssembly::new(n, elements);
     let mut lambda = vec![0.0; m];
     let mut zb = vec![0.0; n];
-    let mut delta = settings.initial_step_bound;
     let mut nu: f64 = settings.elastic_penalty;
     let mut acceptable = 0;
     let mut infeasible_steps = 0;
+    // the filter: (violation, objective) pairs no trial point may be dominated by
+    let mut filter: Vec<(f64, f64)> = vec![];
+    let mut restoring = false;
+    // proximal term mu * I added to the QP's Hessian: large while the
+    // model is poor (steps cut back), driven to zero by full steps
+    let mut mu: f64 = 10.0;
+    let mut restore_from = 0.0;
+    let theta0 = violation(&cur.c, &cl, &cu).0;
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None; // (theta, f, x, lambda)
     let mut last_step = (0.0, 0.0);
     let mut flags = String::new();
@@ -358,169 +367,188 @@ pub fn solve(
                 );
                 return finish(nlp, r, &cl, &cu, &log);
             }
+            hess_raw.fill(elements, &hvals, 0.0);
             for (el, v) in elements.iter().zip(hvals.iter_mut()) {
                 convexify(v, el.indices.len(), settings.min_eigenvalue);
             }
         }
-        hess.fill(elements, &hvals, settings.min_eigenvalue);
+        hess.fill(elements, &hvals, settings.min_eigenvalue + mu);
 
-        // --- a trust-region step: the QP (elastic with the merit's penalty
-        // when its constraints are inconsistent), accepted when the l1 merit
-        // decreases by a fair share of the model's prediction, with a
-        // second-order correction before the region shrinks
+        // --- the step: the QP (elastic with the merit's penalty when its
+        // constraints are inconsistent) inside a generous box, then a
+        // backtracking line search on the l1 merit `f + nu * violation`
+        // with a second-order correction when the full step is refused
         let lo: Vec<f64> = (0..m).map(|i| cl[i] - cur.c[i]).collect();
         let hi: Vec<f64> = (0..m).map(|i| cu[i] - cur.c[i]).collect();
-        let mut accepted: Option<(Point, Vec<f64>)> = None;
         let mut qp_message = String::new();
-        let mut rejections = 0;
-        while accepted.is_none() {
-            if delta < 1e-12 || rejections > 30 {
-                break;
+        let mut found: Option<(Vec<f64>, Vec<f64>, bool)> = None;
+        let mut bound = settings.initial_step_bound;
+        // the restoration's elastic QP weighs the objective next to nothing
+        let mut nu_restore = 1e6;
+        let mut lb: Vec<f64> = vec![];
+        let mut ub: Vec<f64> = vec![];
+        for _ in 0..6 {
+            lb = (0..n).map(|j| (xl[j] - cur.x[j]).max(-bound)).collect();
+            ub = (0..n).map(|j| (xu[j] - cur.x[j]).min(bound)).collect();
+            match qp_step(
+                qp,
+                &hess.assembler.matrix,
+                &g,
+                &jac.matrix,
+                (&lo, &hi),
+                (&lb, &ub),
+                theta,
+                (&cur.c, &cl, &cu),
+                if restoring { &mut nu_restore } else { &mut nu },
+                restoring,
+                &mut result.qp_iterations,
+            ) {
+                Ok(step) => {
+                    found = Some(step);
+                    break;
+                }
+                Err(msg) => {
+                    qp_message = msg;
+                    bound *= 0.1;
+                }
             }
-            let lb: Vec<f64> = (0..n).map(|j| (xl[j] - cur.x[j]).max(-delta)).collect();
-            let ub: Vec<f64> = (0..n).map(|j| (xu[j] - cur.x[j]).min(delta)).collect();
-            let data = QpData {
-                p: &hess.assembler.matrix,
-                q: &g,
-                a: &jac.matrix,
-                l: &lo,
-                u: &hi,
-                lb: &lb,
-                ub: &ub,
-            };
-            let s0 = qp.solve(&data);
-            if debug() {
-                eprintln!(
-                    "  qp: {:?} after {} iterations (step bound {delta:.3e})",
-                    s0.status, s0.iterations
-                );
-            }
-            result.qp_iterations += s0.iterations;
-            let (d, lam_qp, elastic) = if s0.status.usable() {
-                // the penalty follows the multipliers: up at once, down gradually
-                // (a penalty left high after an elastic phase stalls the steps)
-                let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
-                nu = if want > nu { want } else { want.max(0.5 * nu) };
-                (s0.d, s0.y, false)
+        }
+        let Some((d, lam_qp, elastic)) = found else {
+            let near = pr <= 100.0 * settings.constr_tol
+                && du <= 100.0 * settings.tol
+                && comp <= 100.0 * settings.tol;
+            let status = if near {
+                SqpStatus::SolvedAcceptable
             } else {
-                // elastic QP with penalty nu, raised until the violation drops
-                let mut found = None;
-                for _ in 0..5 {
-                    // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w
-                    let mut el = Elastic::new(&hess.assembler.matrix, &jac.matrix, 1e-8);
-                    let nnz_p = hess.assembler.matrix.nnz();
-                    el.p.nzval[..nnz_p].iter_mut().for_each(|v| *v /= nu);
-                    let mut q: Vec<f64> = g.iter().map(|v| v / nu).collect();
-                    q.extend(std::iter::repeat_n(1.0, 2 * m));
-                    let big = 1e3 * (1.0 + theta);
-                    let mut lbe = lb.clone();
-                    lbe.extend(std::iter::repeat_n(0.0, 2 * m));
-                    let mut ube = ub.clone();
-                    ube.extend(std::iter::repeat_n(big, 2 * m));
-                    let data = QpData {
-                        p: &el.p,
-                        q: &q,
-                        a: &el.a,
-                        l: &lo,
-                        u: &hi,
-                        lb: &lbe,
-                        ub: &ube,
-                    };
-                    let mut s1 = qp.solve(&data);
-                    if debug() {
-                        eprintln!(
-                            "  elastic qp: {:?} after {} iterations (penalty {nu:.1e})",
-                            s1.status, s1.iterations
-                        );
-                    }
-                    result.qp_iterations += s1.iterations;
-                    if !s1.status.usable() {
-                        qp_message =
-                            format!("the {} QP (elastic) ended with {:?}", qp.name(), s1.status);
+                SqpStatus::QpFailed
+            };
+            let r = done_best(
+                status,
+                Some(qp_message),
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
+            return finish(nlp, r, &cl, &cu, &log);
+        };
+        let mut jd = vec![0.0; m];
+        jac.matrix.mul_add(&d, &mut jd);
+        let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
+        let (theta_lin, _) = violation(&clin, &cl, &cu);
+        if elastic {
+            flags.push('e');
+            if theta > settings.constr_tol
+                && theta - theta_lin <= 1e-8 * theta.max(1.0)
+                && nu >= 1e8
+            {
+                infeasible_steps += 1;
+                if infeasible_steps >= 3 {
+                    let r = done_best(
+                        SqpStatus::LocallyInfeasible,
+                        Some(
+                            "the linearized constraints are inconsistent and no step reduces their violation"
+                                .into(),
+                        ),
+                        result,
+                        &best,
+                        cur,
+                        &lambda,
+                        &zb,
+                        start,
+                    );
+                    return finish(nlp, r, &cl, &cu, &log);
+                }
+            }
+        } else {
+            infeasible_steps = 0;
+        }
+        // --- filter line search (Waechter and Biegler): a trial point is
+        // taken when it is acceptable to the filter and improves the
+        // violation or the objective enough; when the step promises descent
+        // and the point is nearly feasible, the Armijo condition on f decides.
+        // A second-order correction is tried before the full step is cut.
+        let gd = dot(&g, &d);
+        let theta_max = 1e4 * theta0.max(1.0);
+        let theta_min = 1e-4 * theta0.max(1.0);
+        let eta = settings.armijo;
+        let (gamma_t, gamma_f) = (1e-5, 1e-5);
+        let trial = |d: &[f64], alpha: f64| -> Option<(Point, f64)> {
+            let xt: Vec<f64> = (0..n)
+                .map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j]))
+                .collect();
+            let p = eval(xt).ok()?;
+            let (th, _) = violation(&p.c, &cl, &cu);
+            (th.is_finite() && p.f.is_finite()).then_some((p, th))
+        };
+        // Some(f_type) when the trial point may be taken
+        let judge = |th: f64, f: f64, alpha: f64, gd: f64| -> Option<bool> {
+            if restoring {
+                return (th <= (1.0 - 1e-4 * alpha) * theta).then_some(false);
+            }
+            if th > theta_max || !filter_accepts(&filter, th, f) {
+                return None;
+            }
+            let switching = gd < 0.0 && alpha * (-gd).powf(2.3) > theta.powf(1.1);
+            if switching && theta <= theta_min {
+                return (f <= cur.f + eta * alpha * gd).then_some(true);
+            }
+            (th <= (1.0 - gamma_t) * theta || f <= cur.f - gamma_f * theta).then_some(false)
+        };
+        let tiny = norm_inf(&d) <= 1e-14 * (1.0 + norm_inf(&cur.x));
+        let mut accepted: Option<(Point, Vec<f64>, f64, bool)> = None;
+        // the local phase: Newton's step on the QP's active set with the
+        // exact Hessian, when the last step was a full one
+        if !bfgs && !elastic && !restoring && !tiny && last_step.1 >= 1.0 {
+            let mut act =
+                ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu));
+            // a few rounds of active-set changes, then the step or nothing
+            let mut step = None;
+            for _ in 0..4 {
+                match newton_step(
+                    &hess_raw.assembler.matrix,
+                    &g,
+                    &jac.matrix,
+                    &cur.c,
+                    (&cl, &cu),
+                    &cur.x,
+                    (&xl, &xu),
+                    &mut act,
+                ) {
+                    Ok(s) => {
+                        step = Some(s);
                         break;
                     }
-                    s1.d.truncate(n);
-                    s1.y.iter_mut().for_each(|v| *v *= nu);
-                    let mut jd = vec![0.0; m];
-                    jac.matrix.mul_add(&s1.d, &mut jd);
-                    let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
-                    let (th_lin, _) = violation(&clin, &cl, &cu);
-                    let enough = th_lin <= 0.5 * theta || nu >= 1e8;
-                    found = Some((s1.d, s1.y));
-                    if enough {
-                        break;
-                    }
-                    nu = (nu * 10.0).min(1e8);
+                    Err(true) => continue,
+                    Err(false) => break,
                 }
-                match found {
-                    Some((d, y)) => (d, y, true),
-                    None => {
-                        delta *= 0.25;
-                        rejections += 1;
-                        continue;
-                    }
-                }
-            };
-            let mut jd = vec![0.0; m];
-            jac.matrix.mul_add(&d, &mut jd);
-            let clin: Vec<f64> = (0..m).map(|i| cur.c[i] + jd[i]).collect();
-            let (theta_lin, _) = violation(&clin, &cl, &cu);
-            let qd = dot(&g, &d) + 0.5 * hess.assembler.matrix.sym_upper_quad(&d);
-            let lin_red = theta - theta_lin;
-            if elastic {
-                flags.push('e');
-                if theta > settings.constr_tol && lin_red <= 1e-8 * theta.max(1.0) && nu >= 1e8 {
-                    infeasible_steps += 1;
-                    if infeasible_steps >= 3 {
-                        let r = done_best(SqpStatus::LocallyInfeasible, Some("the linearized constraints are inconsistent and no step reduces their violation".into()), result,
-                            &best,
-                            cur,
-                            &lambda,
-                            &zb,
-                            start,
-                        );
-                        return finish(nlp, r, &cl, &cu, &log);
-                    }
-                }
-            } else {
-                infeasible_steps = 0;
             }
-            let pred = -qd + nu * lin_red;
-            let dn = norm_inf(&d);
-            let phi0 = cur.f + nu * theta;
-            if dn <= 1e-15 * (1.0 + norm_inf(&cur.x)) || pred <= 1e-15 * (1.0 + phi0.abs()) {
-                // the model sees no progress: take the (tiny) step and let the test above decide
-                if let Ok(p) = eval(cur.x.iter().zip(&d).map(|(x, dx)| x + dx).collect()) {
-                    accepted = Some((p, lam_qp));
-                } else {
-                    delta *= 0.25;
-                    rejections += 1;
-                }
-                continue;
-            }
-            let trial = |d: &[f64]| -> Option<(Point, f64)> {
-                let xt: Vec<f64> = (0..n)
-                    .map(|j| (cur.x[j] + d[j]).max(xl[j]).min(xu[j]))
-                    .collect();
-                let p = eval(xt).ok()?;
-                let (th, _) = violation(&p.c, &cl, &cu);
-                let phi = p.f + nu * th;
-                Some((p, phi))
-            };
-            let eta = 1e-4f64.max(settings.armijo);
-            if let Some((p, phi)) = trial(&d) {
-                let ratio = (phi0 - phi) / pred;
-                if ratio >= eta {
-                    if ratio > 0.75 && dn >= 0.9 * delta {
-                        delta = (2.0 * delta).min(1e6);
-                    } else if ratio < 0.25 {
-                        delta = (0.5 * delta).max(1e-12);
+            if let Some((de, le)) = step {
+                if norm_inf(&de) <= bound {
+                    if let Some((p, th)) = trial(&de, 1.0) {
+                        if let Some(f_type) = judge(th, p.f, 1.0, dot(&g, &de)) {
+                            flags.push('n');
+                            accepted = Some((p, le, 1.0, f_type));
+                        }
                     }
-                    accepted = Some((p, lam_qp));
-                    continue;
+                }
+            }
+        }
+        let mut alpha = if accepted.is_some() { 0.0 } else { 1.0 };
+        while alpha >= 1e-8 {
+            if let Some((p, th)) = trial(&d, alpha) {
+                if tiny {
+                    accepted = Some((p, lam_qp.clone(), alpha, true));
+                    break;
+                }
+                if let Some(f_type) = judge(th, p.f, alpha, gd) {
+                    accepted = Some((p, lam_qp.clone(), alpha, f_type));
+                    break;
                 }
                 // second-order correction with the constraint values at x + d
-                if !elastic {
+                if alpha == 1.0 && !elastic && th >= theta {
                     let lo2: Vec<f64> = (0..m).map(|i| cl[i] - p.c[i] + jd[i]).collect();
                     let hi2: Vec<f64> = (0..m).map(|i| cu[i] - p.c[i] + jd[i]).collect();
                     let data = QpData {
@@ -534,53 +562,89 @@ pub fn solve(
                     };
                     let s2 = qp.solve(&data);
                     result.qp_iterations += s2.iterations;
-                    if s2.status.usable() {
-                        if let Some((ps, phis)) = trial(&s2.d) {
-                            let ratio = (phi0 - phis) / pred;
-                            if ratio >= eta {
-                                if ratio > 0.5 && dn >= 0.9 * delta {
-                                    delta = (2.0 * delta).min(1e6);
-                                }
+                    if s2.status.usable() && s2.d.iter().all(|v| v.is_finite()) {
+                        if let Some((ps, ths)) = trial(&s2.d, 1.0) {
+                            if let Some(f_type) = judge(ths, ps.f, 1.0, gd) {
                                 flags.push('s');
-                                accepted = Some((ps, s2.y));
-                                continue;
+                                accepted = Some((ps, s2.y, 1.0, f_type));
+                                break;
                             }
                         }
                     }
                 }
             }
-            delta = (0.25 * dn).max(1e-13);
-            rejections += 1;
-            flags.push('r');
+            alpha *= 0.5;
         }
-        let Some((next, lam_new)) = accepted else {
+        let Some((next, lam_new, alpha, f_type)) = accepted else {
             let near = pr <= 100.0 * settings.constr_tol
                 && du <= 100.0 * settings.tol
                 && comp <= 100.0 * settings.tol;
             if near {
-                let mut r = result;
-                r.status = SqpStatus::SolvedAcceptable;
-                r.objective = cur.f;
-                r.x = cur.x;
-                r.lambda = lambda.clone();
-                r.z = zb.clone();
-                r.seconds = start.elapsed().as_secs_f64();
+                let r = done_best(
+                    SqpStatus::SolvedAcceptable,
+                    None,
+                    result,
+                    &best,
+                    cur,
+                    &lambda,
+                    &zb,
+                    start,
+                );
                 return finish(nlp, r, &cl, &cu, &log);
             }
-            let status = if qp_message.is_empty() {
-                SqpStatus::LineSearchFailed
-            } else {
-                SqpStatus::QpFailed
-            };
-            let message = (!qp_message.is_empty()).then_some(qp_message);
-            let r = done_best(status, message, result, &best, cur, &lambda, &zb, start);
+            if !restoring && theta > 0.0 {
+                // no acceptable point along d: restore feasibility, taking
+                // this point into the filter so the restoration cannot return to it
+                filter.push((theta, cur.f));
+                restoring = true;
+                restore_from = theta;
+                flags.push('R');
+                continue;
+            }
+            let r = done_best(
+                if restoring {
+                    SqpStatus::LocallyInfeasible
+                } else {
+                    SqpStatus::LineSearchFailed
+                },
+                Some(if restoring {
+                    "the feasibility restoration found no point that reduces the violation".into()
+                } else {
+                    "the line search found no acceptable point along the step".into()
+                }),
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
             return finish(nlp, r, &cl, &cu, &log);
         };
+        mu = if alpha >= 1.0 {
+            if mu * 0.1 < 1e-12 {
+                0.0
+            } else {
+                mu * 0.1
+            }
+        } else {
+            (mu * if alpha < 0.1 { 10.0 } else { 3.0 }).clamp(1e-4, 1e8)
+        };
+        if restoring {
+            let th = violation(&next.c, &cl, &cu).0;
+            if th <= 0.9 * restore_from && filter_accepts(&filter, th, next.f) {
+                restoring = false;
+            }
+        } else if !f_type {
+            filter.push(((1.0 - gamma_t) * theta, cur.f - gamma_f * theta));
+        }
         let step: Vec<f64> = (0..n).map(|j| next.x[j] - cur.x[j]).collect();
         let sn = norm_inf(&step);
         // the multipliers take the QP's (full) estimate
-        lambda.copy_from_slice(&lam_new);
-        last_step = (sn, 1.0);
+        for (l, ln) in lambda.iter_mut().zip(&lam_new) {
+            *l += alpha * (ln - *l);
+        }
+        last_step = (sn, alpha);
         let g_old = g.clone();
         let jt_old = {
             let mut v = vec![0.0; n];
@@ -616,6 +680,112 @@ pub fn solve(
         }
     }
     unreachable!("the loop returns at max_iter")
+}
+
+/// One QP step: the plain QP, or when it has no usable answer the elastic
+/// QP with the penalty raised until the linearized violation at least
+/// halves. Returns (step, multipliers, elastic) and updates the merit's
+/// penalty `nu` from the multipliers: up at once, down gradually (a penalty
+/// left high after an elastic phase stalls the steps).
+#[allow(clippy::too_many_arguments)]
+fn qp_step(
+    qp: &mut dyn QpSolver,
+    p: &Csc,
+    g: &[f64],
+    jac: &Csc,
+    (lo, hi): (&[f64], &[f64]),
+    (lb, ub): (&[f64], &[f64]),
+    theta: f64,
+    (c, cl, cu): (&[f64], &[f64], &[f64]),
+    nu: &mut f64,
+    restoring: bool,
+    qp_iterations: &mut usize,
+) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
+    let (n, m) = (g.len(), lo.len());
+    if !restoring {
+        let data = QpData {
+            p,
+            q: g,
+            a: jac,
+            l: lo,
+            u: hi,
+            lb,
+            ub,
+        };
+        let s0 = qp.solve(&data);
+        if debug() {
+            eprintln!("  qp: {:?} after {} iterations", s0.status, s0.iterations);
+        }
+        *qp_iterations += s0.iterations;
+        if s0.status.usable() && s0.d.iter().all(|v| v.is_finite()) {
+            let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
+            *nu = if want > *nu {
+                want
+            } else {
+                want.max(0.5 * *nu)
+            };
+            return Ok((s0.d, s0.y, false));
+        }
+    }
+    let mut found = None;
+    for _ in 0..5 {
+        // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w
+        let mut el = Elastic::new(p, jac, 1e-8);
+        let nnz_p = p.nnz();
+        el.p.nzval[..nnz_p].iter_mut().for_each(|v| *v /= *nu);
+        let mut q: Vec<f64> = g.iter().map(|v| v / *nu).collect();
+        q.extend(std::iter::repeat_n(1.0, 2 * m));
+        let big = 1e3 * (1.0 + theta);
+        let mut lbe = lb.to_vec();
+        lbe.extend(std::iter::repeat_n(0.0, 2 * m));
+        let mut ube = ub.to_vec();
+        ube.extend(std::iter::repeat_n(big, 2 * m));
+        let data = QpData {
+            p: &el.p,
+            q: &q,
+            a: &el.a,
+            l: lo,
+            u: hi,
+            lb: &lbe,
+            ub: &ube,
+        };
+        let mut s1 = qp.solve(&data);
+        if debug() {
+            eprintln!(
+                "  elastic qp: {:?} after {} iterations (penalty {:.1e})",
+                s1.status, s1.iterations, *nu
+            );
+        }
+        *qp_iterations += s1.iterations;
+        if !s1.status.usable() || s1.d.iter().any(|v| !v.is_finite()) {
+            return match found {
+                Some(f) => Ok(f),
+                None => Err(format!(
+                    "the {} QP (elastic) ended with {:?}",
+                    qp.name(),
+                    s1.status
+                )),
+            };
+        }
+        s1.d.truncate(n);
+        s1.y.iter_mut().for_each(|v| *v *= *nu);
+        let mut jd = vec![0.0; m];
+        jac.mul_add(&s1.d, &mut jd);
+        let clin: Vec<f64> = (0..m).map(|i| c[i] + jd[i]).collect();
+        let (th_lin, _) = violation(&clin, cl, cu);
+        let enough = th_lin <= 0.5 * theta || *nu >= 1e8;
+        found = Some((s1.d, s1.y, true));
+        if enough {
+            break;
+        }
+        *nu = (*nu * 10.0).min(1e8);
+    }
+    found.ok_or_else(|| format!("the {} QP (elastic) found no step", qp.name()))
+}
+
+/// True if no filter entry dominates `(theta, f)`.
+fn filter_accepts(filter: &[(f64, f64)], theta: f64, f: f64) -> bool {
+    filter.iter().all(|&(t, g)| theta < t || f < g)
 }
 
 fn done_best(

@@ -1,0 +1,223 @@
+//! The equality-constrained step of the local phase.
+//!
+//! Convexifying the Hessian element by element keeps every QP convex, but it
+//! changes the curvature the QP sees, and the SQP then converges only
+//! linearly. Near a solution the QP's active set settles; the step there is
+//! Newton's step on the KKT conditions of the active constraints with the
+//! *exact* Hessian of the Lagrangian:
+//!
+//! ```text
+//! [ W  A' ] [ d      ]     [ g       ]
+//! [ A  0  ] [ lambda ] = - [ c_A - b ]
+//! ```
+//!
+//! solved with a sparse LU (faer). Near a minimizer that satisfies the
+//! second-order conditions this is the step of a quadratically convergent
+//! method. The SQP takes it only when it keeps every inactive linearized
+//! constraint satisfied, gives multipliers of the right signs, and is
+//! accepted by the line search; otherwise it falls back to the QP's step.
+
+use crate::sparse::Csc;
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+
+/// Where the active constraints sit: +1 at the upper bound, -1 at the
+/// lower, 2 an equality, 0 inactive.
+pub struct ActiveSet {
+    pub rows: Vec<i8>,
+    pub vars: Vec<i8>,
+}
+
+impl ActiveSet {
+    /// The QP solution's active set: rows with a nonzero multiplier or at a
+    /// bound of the linearization, variables at their (NLP) bounds.
+    #[allow(clippy::too_many_arguments)]
+    pub fn of_qp(
+        c: &[f64],
+        jd: &[f64],
+        (cl, cu): (&[f64], &[f64]),
+        y: &[f64],
+        x: &[f64],
+        d: &[f64],
+        (xl, xu): (&[f64], &[f64]),
+    ) -> ActiveSet {
+        let tol = 1e-6;
+        let rows = (0..c.len())
+            .map(|i| {
+                if cl[i] == cu[i] {
+                    return 2;
+                }
+                let v = c[i] + jd[i];
+                let near_hi = cu[i].is_finite() && v >= cu[i] - tol * (1.0 + cu[i].abs());
+                let near_lo = cl[i].is_finite() && v <= cl[i] + tol * (1.0 + cl[i].abs());
+                if near_hi && y[i] >= 0.0 {
+                    1
+                } else if near_lo && y[i] <= 0.0 {
+                    -1
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let vars = (0..x.len())
+            .map(|j| {
+                let v = x[j] + d[j];
+                if xl[j] == xu[j] {
+                    2
+                } else if xu[j].is_finite() && v >= xu[j] - tol * (1.0 + xu[j].abs()) {
+                    1
+                } else if xl[j].is_finite() && v <= xl[j] + tol * (1.0 + xl[j].abs()) {
+                    -1
+                } else {
+                    0
+                }
+            })
+            .collect();
+        ActiveSet { rows, vars }
+    }
+}
+
+/// The Newton step on the active set: (d, lambda) with lambda over all rows
+/// (zero for inactive ones). `Err(true)` when the active set should change
+/// (a multiplier of the wrong sign: the constraint leaves it; an inactive
+/// linearized constraint or bound violated: it joins it), and `active` has
+/// been changed so; `Err(false)` when the KKT matrix is singular or the step
+/// is not finite.
+#[allow(clippy::too_many_arguments)]
+pub fn newton_step(
+    w_upper: &Csc,
+    g: &[f64],
+    jac: &Csc,
+    c: &[f64],
+    (cl, cu): (&[f64], &[f64]),
+    x: &[f64],
+    (xl, xu): (&[f64], &[f64]),
+    active: &mut ActiveSet,
+) -> Result<(Vec<f64>, Vec<f64>), bool> {
+    let (n, m) = (g.len(), c.len());
+    let rows: Vec<usize> = (0..m).filter(|&i| active.rows[i] != 0).collect();
+    let vars: Vec<usize> = (0..n).filter(|&j| active.vars[j] != 0).collect();
+    let na = rows.len() + vars.len();
+    let dim = n + na;
+    let mut slot = vec![usize::MAX; m];
+    for (k, &i) in rows.iter().enumerate() {
+        slot[i] = n + k;
+    }
+    let mut t: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    for col in 0..n {
+        for p in w_upper.colptr[col]..w_upper.colptr[col + 1] {
+            let (r, v) = (w_upper.rowval[p], w_upper.nzval[p]);
+            t.push(Triplet::new(r, col, v));
+            if r != col {
+                t.push(Triplet::new(col, r, v));
+            }
+        }
+    }
+    for col in 0..n {
+        for p in jac.colptr[col]..jac.colptr[col + 1] {
+            let r = jac.rowval[p];
+            if slot[r] != usize::MAX {
+                t.push(Triplet::new(slot[r], col, jac.nzval[p]));
+                t.push(Triplet::new(col, slot[r], jac.nzval[p]));
+            }
+        }
+    }
+    for (k, &j) in vars.iter().enumerate() {
+        t.push(Triplet::new(n + rows.len() + k, j, 1.0));
+        t.push(Triplet::new(j, n + rows.len() + k, 1.0));
+    }
+    // a tiny regularization of the constraint block keeps the LU away from
+    // exact zeros on the diagonal without changing the step measurably
+    for k in 0..na {
+        t.push(Triplet::new(n + k, n + k, -1e-14));
+    }
+    let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &t).map_err(|_| false)?;
+    let lu = kkt.sp_lu().map_err(|_| false)?;
+    let mut rhs = faer::Mat::<f64>::zeros(dim, 1);
+    for j in 0..n {
+        rhs[(j, 0)] = -g[j];
+    }
+    for (k, &i) in rows.iter().enumerate() {
+        let target = match active.rows[i] {
+            1 | 2 => cu[i],
+            _ => cl[i],
+        };
+        rhs[(n + k, 0)] = target - c[i];
+    }
+    for (k, &j) in vars.iter().enumerate() {
+        let target = match active.vars[j] {
+            1 | 2 => xu[j],
+            _ => xl[j],
+        };
+        rhs[(n + rows.len() + k, 0)] = target - x[j];
+    }
+    let sol = lu.solve(&rhs);
+    let d: Vec<f64> = (0..n).map(|j| sol[(j, 0)]).collect();
+    if d.iter().any(|v| !v.is_finite()) {
+        return Err(false);
+    }
+    let mut changed = false;
+    let mut lambda = vec![0.0; m];
+    let scale = 1.0 + (0..na).fold(0.0f64, |a, k| a.max(sol[(n + k, 0)].abs()));
+    for (k, &i) in rows.iter().enumerate() {
+        let y = sol[(n + k, 0)];
+        match active.rows[i] {
+            1 if y < -1e-8 * scale => {
+                active.rows[i] = 0;
+                changed = true;
+            }
+            -1 if y > 1e-8 * scale => {
+                active.rows[i] = 0;
+                changed = true;
+            }
+            _ => {}
+        }
+        lambda[i] = y;
+    }
+    for (k, &j) in vars.iter().enumerate() {
+        let z = sol[(n + rows.len() + k, 0)];
+        match active.vars[j] {
+            1 if z < -1e-8 * scale => {
+                active.vars[j] = 0;
+                changed = true;
+            }
+            -1 if z > 1e-8 * scale => {
+                active.vars[j] = 0;
+                changed = true;
+            }
+            _ => {}
+        }
+    }
+    // the inactive side must stay satisfied to first order
+    let mut jd = vec![0.0; m];
+    jac.mul_add(&d, &mut jd);
+    for i in 0..m {
+        if active.rows[i] == 0 {
+            let v = c[i] + jd[i];
+            let slack = 1e-9 * (1.0 + v.abs());
+            if v < cl[i] - slack {
+                active.rows[i] = -1;
+                changed = true;
+            } else if v > cu[i] + slack {
+                active.rows[i] = 1;
+                changed = true;
+            }
+        }
+    }
+    for j in 0..n {
+        if active.vars[j] == 0 {
+            let v = x[j] + d[j];
+            if v < xl[j] {
+                active.vars[j] = -1;
+                changed = true;
+            } else if v > xu[j] {
+                active.vars[j] = 1;
+                changed = true;
+            }
+        }
+    }
+    if changed {
+        return Err(true);
+    }
+    Ok((d, lambda))
+}
