@@ -43,60 +43,12 @@ pub fn solve(
     qp: &mut dyn QpSolver,
 ) -> Result<OcpSolution, TranscriptionError> {
     let mut gpm = Gpm::try_new(model, options.mesh.clone(), &options.gpm)?;
-    let mut x0 = gpm.initial_point(guess)?;
+    let x0 = gpm.initial_point(guess)?;
     if options.gpm.scaling {
         gpm.scale_rows_at(&x0);
     }
-    if !guess.track.is_empty() {
-        x0 = complete_guess(&gpm, &x0, &guess.track, &options.sqp, qp);
-    }
     let r = sqp::solve(&gpm, &x0, &options.sqp, qp);
     Ok(solution_of(&gpm, r))
-}
-
-/// Completes a path guess (see [`crate::seed::track`]): returns the tracking
-/// problem's answer when it is usable, else the guess unchanged.
-fn complete_guess(
-    gpm: &Gpm,
-    x0: &[f64],
-    track: &[usize],
-    settings: &SqpSettings,
-    qp: &mut dyn QpSolver,
-) -> Vec<f64> {
-    let l = &gpm.layout;
-    let mut tracked = vec![];
-    for k in 0..l.intervals() {
-        for i in 0..=l.points[k] {
-            tracked.extend(track.iter().map(|&c| l.state(k, i, c)));
-        }
-    }
-    tracked.extend(track.iter().map(|&c| l.final_state + c));
-    let fixed: Vec<usize> = (0..l.ns).map(|m| l.static_var(m)).collect();
-    let free_rows: Vec<usize> = (0..l.intervals())
-        .flat_map(|k| {
-            (1..=l.points[k]).flat_map(move |i| (0..l.n_path).map(move |p| l.path_row(k, i, p)))
-        })
-        .collect();
-    let nlp = crate::seed::track::Tracking::new(gpm, x0, &tracked, &fixed, &free_rows, 1e-4);
-    let mut s = settings.clone();
-    s.max_iter = s.max_iter.min(50);
-    s.tol = s.tol.max(1e-4);
-    s.constr_tol = s.constr_tol.max(1e-6);
-    if s.print {
-        eprintln!("guess: completing the seed's path under the dynamics (tracking problem)");
-    }
-    let r = sqp::solve(&nlp, x0, &s, qp);
-    if s.print {
-        eprintln!(
-            "guess: tracking {} after {} iterations, violation {:.2e}",
-            r.status, r.iterations, r.primal_infeasibility
-        );
-    }
-    if r.x.iter().all(|v| v.is_finite()) && r.primal_infeasibility.is_finite() {
-        r.x
-    } else {
-        x0.to_vec()
-    }
 }
 
 /// The solution in the problem's terms from an SQP result on `gpm`.

@@ -333,7 +333,6 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &str) -> Result<InitialGuess<'a
     Ok(InitialGuess {
         statics,
         trajectory: Box::new(trajectory),
-        track: vec![],
     })
 }
 

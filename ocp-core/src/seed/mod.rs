@@ -1,7 +1,6 @@
 //! Initial guesses for the transcription.
 
 pub mod pso;
-pub mod track;
 
 use crate::problem::{OcpModel, TimeEnd, VariableInfo};
 
@@ -13,10 +12,6 @@ pub type TrajectoryFn<'a> = Box<dyn Fn(f64) -> (Vec<f64>, Vec<f64>) + Send + Syn
 pub struct InitialGuess<'a> {
     pub statics: Vec<f64>,
     pub trajectory: TrajectoryFn<'a>,
-    /// States the guess knows well (a seeder's path): when not empty, the
-    /// solve first completes the guess by tracking these states under the
-    /// dynamics ([`track::Tracking`]).
-    pub track: Vec<usize>,
 }
 
 impl InitialGuess<'_> {
@@ -107,6 +102,5 @@ fn guess_with_profile(model: &dyn OcpModel, profile: fn(f64) -> f64) -> InitialG
     InitialGuess {
         statics,
         trajectory: Box::new(trajectory),
-        track: vec![],
     }
 }

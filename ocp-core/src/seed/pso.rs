@@ -32,6 +32,10 @@ pub struct PsoSettings {
     pub speed: Option<f64>,
     /// Samples along the path for the fitness (default 64).
     pub samples: usize,
+    /// Independent swarms; the best path of all is taken (default 4).
+    pub swarms: usize,
+    /// A swarm stops after this many iterations without improvement (default 30).
+    pub stall: usize,
     /// Print progress to stderr.
     pub print: bool,
 }
@@ -50,6 +54,8 @@ impl Default for PsoSettings {
             penalty: 1000.0,
             speed: None,
             samples: 64,
+            swarms: 4,
+            stall: 30,
             print: false,
         }
     }
@@ -369,42 +375,100 @@ pub fn pso_seed<'a>(
         (length + settings.penalty * scale * viol, length, viol)
     };
 
-    let mut rng = Rng(settings.rng.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED);
+    // Several independent swarms (one per seed derived from `rng`), run
+    // side by side on the machine's cores; the best path of all wins. One
+    // swarm alone often settles on the first corridor it finds; a handful of
+    // them is far less sensitive to the seed for the same wall time on two cores.
     let n = settings.particles.max(2);
-    let mut xs: Vec<Vec<f64>> = Vec::with_capacity(n);
-    let mut vs: Vec<Vec<f64>> = Vec::with_capacity(n);
-    for pi in 0..n {
-        // the first particle is the straight line; the rest are random
-        let x: Vec<f64> = (0..nvar)
-            .map(|k| {
-                let c = k % dim;
-                if pi == 0 {
-                    let f = (k / dim + 1) as f64 / (w + 1) as f64;
-                    start[c] + f * (end[c] - start[c])
-                } else {
-                    lo[c] + rng.next() * range[c]
+    let swarms = settings.swarms.max(1);
+    let run_swarm = |sw: usize| -> (Vec<f64>, (f64, f64, f64)) {
+        let seed = settings
+            .rng
+            .wrapping_add(sw as u64 * 0x9E37_79B9_7F4A_7C15)
+            .wrapping_mul(0x2545_F491_4F6C_DD1D)
+            ^ 0x5EED;
+        let mut rng = Rng(seed);
+        let mut xs: Vec<Vec<f64>> = Vec::with_capacity(n);
+        let mut vs: Vec<Vec<f64>> = Vec::with_capacity(n);
+        for pi in 0..n {
+            // the first particle of the first swarm is the straight line; the rest are random
+            let x: Vec<f64> = (0..nvar)
+                .map(|k| {
+                    let c = k % dim;
+                    if pi == 0 && sw == 0 {
+                        let f = (k / dim + 1) as f64 / (w + 1) as f64;
+                        start[c] + f * (end[c] - start[c])
+                    } else {
+                        lo[c] + rng.next() * range[c]
+                    }
+                })
+                .collect();
+            let v: Vec<f64> = (0..nvar)
+                .map(|k| (rng.next() - 0.5) * 0.2 * range[k % dim])
+                .collect();
+            xs.push(x);
+            vs.push(v);
+        }
+        let mut pbest = xs.clone();
+        let mut pfit: Vec<(f64, f64, f64)> = xs.iter().map(|x| fitness(x)).collect();
+        let gi = (0..n)
+            .min_by(|&a, &b| pfit[a].0.total_cmp(&pfit[b].0))
+            .unwrap_or(0);
+        let mut gbest = pbest[gi].clone();
+        let mut gfit = pfit[gi];
+        let mut stall = 0;
+        for it in 0..settings.iterations {
+            let frac = it as f64 / settings.iterations.max(1) as f64;
+            let inertia =
+                settings.inertia_start + (settings.inertia_end - settings.inertia_start) * frac;
+            let before = gfit.0;
+            for i in 0..n {
+                for k in 0..nvar {
+                    let c = k % dim;
+                    let (r1, r2) = (rng.next(), rng.next());
+                    let v = inertia * vs[i][k]
+                        + settings.c1 * r1 * (pbest[i][k] - xs[i][k])
+                        + settings.c2 * r2 * (gbest[k] - xs[i][k]);
+                    let vmax = 0.2 * range[c];
+                    vs[i][k] = v.clamp(-vmax, vmax);
+                    xs[i][k] = (xs[i][k] + vs[i][k]).clamp(lo[c], hi[c]);
                 }
-            })
-            .collect();
-        let v: Vec<f64> = (0..nvar)
-            .map(|k| (rng.next() - 0.5) * 0.2 * range[k % dim])
-            .collect();
-        xs.push(x);
-        vs.push(v);
-    }
+                let f = fitness(&xs[i]);
+                if f.0 < pfit[i].0 {
+                    pfit[i] = f;
+                    pbest[i] = xs[i].clone();
+                    if f.0 < gfit.0 {
+                        gfit = f;
+                        gbest = xs[i].clone();
+                    }
+                }
+            }
+            // a swarm that has stopped improving is done
+            stall = if gfit.0 < before - 1e-9 * before.abs().max(1.0) {
+                0
+            } else {
+                stall + 1
+            };
+            if stall >= settings.stall {
+                break;
+            }
+        }
+        (gbest, gfit)
+    };
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
-        .min(8);
-    let eval_all = |xs: &[Vec<f64>]| -> Vec<(f64, f64, f64)> {
-        if threads <= 1 || xs.len() < 8 {
-            return xs.iter().map(|x| fitness(x)).collect();
-        }
-        let chunk = xs.len().div_ceil(threads);
-        std::thread::scope(|s| {
-            let handles: Vec<_> = xs
+        .clamp(1, swarms);
+    let started = std::time::Instant::now();
+    let results: Vec<(Vec<f64>, (f64, f64, f64))> = if threads <= 1 {
+        (0..swarms).map(run_swarm).collect()
+    } else {
+        let ids: Vec<usize> = (0..swarms).collect();
+        let chunk = swarms.div_ceil(threads);
+        std::thread::scope(|sc| {
+            let handles: Vec<_> = ids
                 .chunks(chunk)
-                .map(|c| s.spawn(|| c.iter().map(|x| fitness(x)).collect::<Vec<_>>()))
+                .map(|c| sc.spawn(|| c.iter().map(|&sw| run_swarm(sw)).collect::<Vec<_>>()))
                 .collect();
             handles
                 .into_iter()
@@ -412,51 +476,16 @@ pub fn pso_seed<'a>(
                 .collect()
         })
     };
-    let mut fit = eval_all(&xs);
-    let mut pbest = xs.clone();
-    let mut pfit = fit.clone();
-    let gi = (0..n)
-        .min_by(|&a, &b| pfit[a].0.total_cmp(&pfit[b].0))
-        .unwrap_or(0);
-    let mut gbest = pbest[gi].clone();
-    let mut gfit = pfit[gi];
-    let started = std::time::Instant::now();
-    for it in 0..settings.iterations {
-        let frac = it as f64 / settings.iterations.max(1) as f64;
-        let inertia =
-            settings.inertia_start + (settings.inertia_end - settings.inertia_start) * frac;
-        for i in 0..n {
-            for k in 0..nvar {
-                let c = k % dim;
-                let (r1, r2) = (rng.next(), rng.next());
-                let v = inertia * vs[i][k]
-                    + settings.c1 * r1 * (pbest[i][k] - xs[i][k])
-                    + settings.c2 * r2 * (gbest[k] - xs[i][k]);
-                let vmax = 0.2 * range[c];
-                vs[i][k] = v.clamp(-vmax, vmax);
-                xs[i][k] = (xs[i][k] + vs[i][k]).clamp(lo[c], hi[c]);
-            }
-        }
-        fit = eval_all(&xs);
-        for i in 0..n {
-            if fit[i].0 < pfit[i].0 {
-                pfit[i] = fit[i];
-                pbest[i] = xs[i].clone();
-                if fit[i].0 < gfit.0 {
-                    gfit = fit[i];
-                    gbest = xs[i].clone();
-                }
-            }
-        }
-        if settings.print
-            && started.elapsed().as_secs_f64() > 0.5
-            && (it % 20 == 0 || it + 1 == settings.iterations)
-        {
-            eprintln!(
-                "pso: iteration {it:4}  best fitness {:.4}  length {:.4}  violation {:.2e}",
-                gfit.0, gfit.1, gfit.2
-            );
-        }
+    let (gbest, gfit) = results
+        .into_iter()
+        .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+        .ok_or_else(|| PsoError("the swarm produced no path".into()))?;
+    if settings.print && started.elapsed().as_secs_f64() > 0.5 {
+        eprintln!(
+            "pso: {swarms} swarms in {:.2} s, best fitness {:.4}",
+            started.elapsed().as_secs_f64(),
+            gfit.0
+        );
     }
     let mut pts = vec![start.clone()];
     for j in 0..w {
@@ -487,7 +516,6 @@ pub fn pso_seed<'a>(
             .collect()
     };
     let states_info = info.states.clone();
-    let track: Vec<usize> = plane.iter().copied().chain(heading).collect();
     let trajectory = move |tau: f64| {
         let (mut x, u) = (base.trajectory)(tau);
         let target = tau.clamp(0.0, 1.0) * length;
@@ -516,7 +544,6 @@ pub fn pso_seed<'a>(
         guess: InitialGuess {
             statics,
             trajectory: Box::new(trajectory),
-            track,
         },
         waypoints: pts,
         length,
