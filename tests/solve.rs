@@ -1,16 +1,7 @@
 //! End to end: `ocp solve` on problems with closed-form optima.
 
 mod common;
-use common::ocp;
-
-fn solve_json(args: &[&str]) -> serde_json::Value {
-    let mut all = vec!["solve"];
-    all.extend_from_slice(args);
-    all.push("--json");
-    let (code, stdout, stderr) = ocp(&all);
-    assert_eq!(code, 0, "exit {code}\n{stdout}\n{stderr}");
-    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"))
-}
+use common::{ocp, solve_json};
 
 #[test]
 fn brachistochrone_reaches_the_cycloid_time() {

@@ -68,6 +68,10 @@ fn full_nlp_derivatives_match_finite_differences() {
         ("auv.ocp", Mesh::uniform(2, 4)),
         ("brachistochrone.ocp", Mesh::single(6)),
         ("goddard.ocp", Mesh::uniform(2, 5)),
+        // integrals (their own NLP variables and rows) and a maximized Mayer term
+        ("hypersensitive_linear.ocp", Mesh::uniform(2, 4)),
+        ("bryson_denham.ocp", Mesh::single(6)),
+        ("orbit_raising.ocp", Mesh::uniform(2, 3)),
     ] {
         let m = model(name);
         let mut gpm = Gpm::try_new(&m, mesh, &GpmSettings::default()).unwrap();

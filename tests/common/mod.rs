@@ -15,3 +15,14 @@ pub fn ocp(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// `ocp solve ARGS --json`, which must succeed: the parsed summary.
+#[allow(dead_code)] // not every test crate solves
+pub fn solve_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["solve"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let (code, stdout, stderr) = ocp(&all);
+    assert_eq!(code, 0, "exit {code}\n{stdout}\n{stderr}");
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"))
+}

@@ -221,3 +221,59 @@ pub fn newton_step(
     }
     Ok((d, lambda))
 }
+
+/// Least-squares multipliers of the equality rows at the start:
+/// `min ||g + J_E' lambda||`, from `[I J_E'; J_E 0] [w; lambda] = [-g; 0]`.
+/// Without them the first QP sees no curvature from constraints that carry
+/// the objective's (an integral's row, for instance), and behaves like an LP.
+/// Returns zeros when the system is singular or the estimate is larger
+/// than `max_abs` (it is then no better than none, as in IPOPT).
+pub fn least_squares_multipliers(
+    g: &[f64],
+    jac: &Csc,
+    (cl, cu): (&[f64], &[f64]),
+    max_abs: f64,
+) -> Vec<f64> {
+    let (n, m) = (g.len(), cl.len());
+    let rows: Vec<usize> = (0..m).filter(|&i| cl[i] == cu[i]).collect();
+    let mut lambda = vec![0.0; m];
+    if rows.is_empty() {
+        return lambda;
+    }
+    let mut slot = vec![usize::MAX; m];
+    for (k, &i) in rows.iter().enumerate() {
+        slot[i] = n + k;
+    }
+    let dim = n + rows.len();
+    let mut t: Vec<Triplet<usize, usize, f64>> = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
+    for col in 0..n {
+        for p in jac.colptr[col]..jac.colptr[col + 1] {
+            let r = jac.rowval[p];
+            if slot[r] != usize::MAX {
+                t.push(Triplet::new(slot[r], col, jac.nzval[p]));
+                t.push(Triplet::new(col, slot[r], jac.nzval[p]));
+            }
+        }
+    }
+    for k in 0..rows.len() {
+        t.push(Triplet::new(n + k, n + k, -1e-12));
+    }
+    let Ok(kkt) = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &t) else {
+        return lambda;
+    };
+    let Ok(lu) = kkt.sp_lu() else {
+        return lambda;
+    };
+    let mut rhs = faer::Mat::<f64>::zeros(dim, 1);
+    for j in 0..n {
+        rhs[(j, 0)] = -g[j];
+    }
+    let sol = lu.solve(&rhs);
+    let est: Vec<f64> = (0..rows.len()).map(|k| sol[(n + k, 0)]).collect();
+    if est.iter().all(|v| v.is_finite() && v.abs() <= max_abs) {
+        for (k, &i) in rows.iter().enumerate() {
+            lambda[i] = est[k];
+        }
+    }
+    lambda
+}

@@ -47,7 +47,7 @@ impl Default for SqpSettings {
             time_limit: 600.0,
             hessian: HessianMode::Exact,
             min_eigenvalue: 1e-8,
-            initial_step_bound: 1.0,
+            initial_step_bound: 10.0,
             elastic_penalty: 1.0,
             print: true,
             armijo: 1e-4,

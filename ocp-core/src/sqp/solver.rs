@@ -3,7 +3,7 @@
 //! constraints are inconsistent. Every QP answer is checked (its status, and
 //! that the step is finite) before it is used.
 
-use super::eqp::{newton_step, ActiveSet};
+use super::eqp::{least_squares_multipliers, newton_step, ActiveSet};
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
@@ -202,7 +202,7 @@ pub fn solve(
     }
     let mut hess = HessianAssembly::new(n, elements);
     let mut hess_raw = HessianAssembly::new(n, elements);
-    let mut lambda = vec![0.0; m];
+    let mut lambda = least_squares_multipliers(&g, &jac.matrix, (&cl, &cu), 1e3);
     let mut zb = vec![0.0; n];
     let mut nu: f64 = settings.elastic_penalty;
     let mut acceptable = 0;
@@ -621,7 +621,12 @@ pub fn solve(
             );
             return finish(nlp, r, &cl, &cu, &log);
         };
-        mu = if alpha >= 1.0 {
+        // a step that reaches the box says the QP's model is flat there (an
+        // LP-like QP, its multipliers taken by the box): more proximal weight
+        let at_box = norm_inf(&d) >= 0.99 * bound;
+        mu = if at_box {
+            (mu.max(1e-4) * 10.0).min(1e8)
+        } else if alpha >= 1.0 {
             if mu * 0.1 < 1e-12 {
                 0.0
             } else {

@@ -1,0 +1,85 @@
+//! The validation suite: classic problems from `models/`, solved end to end
+//! by `ocp solve`, against their analytic or published optima
+//! (`docs/validation.md` gives the sources). Each tolerance is the
+//! discretization error the problem allows at the model's node count, said
+//! next to the assertion; none is a number taken from our own output.
+
+mod common;
+use common::solve_json;
+
+/// Solves `models/NAME.ocp` and checks status and objective.
+fn check(name: &str, reference: f64, rel_tol: f64) -> serde_json::Value {
+    let j = solve_json(&[&format!("models/{name}.ocp"), "--quiet"]);
+    let status = j["status"].as_str().unwrap().to_string();
+    assert!(
+        status == "Solved" || status == "SolvedAcceptable",
+        "{name}: {status}"
+    );
+    let obj = j["objective"].as_f64().unwrap();
+    let err = (obj - reference).abs() / reference.abs();
+    assert!(
+        err <= rel_tol,
+        "{name}: objective {obj}, reference {reference}, relative error {err:.2e} > {rel_tol:.0e}"
+    );
+    j
+}
+
+#[test]
+fn block_move_is_exact() {
+    // x is a cubic, u = 6 - 12 t is linear: 10 Gauss points represent them
+    // exactly, so only the solver's tolerance remains. J* = 12 (analytic)
+    check("block_move", 12.0, 1e-8);
+}
+
+#[test]
+fn bryson_denham_state_constrained() {
+    // J* = 4/(9 l) = 4 for l = 1/9 (analytic). The state constraint has
+    // junction corners at t = 1/3 and 2/3 that a single 40-point polynomial
+    // cannot follow exactly: about 1e-5 relative (PSOPT's 40 points: 1.2e-4)
+    check("bryson_denham", 4.0, 1e-4);
+}
+
+#[test]
+fn double_integrator_minimum_time_bang_bang() {
+    // tf* = 2 sqrt(x0) = 2 (analytic); the control jumps once, at t = 1,
+    // which a polynomial resolves only to about 1e-3 at 40 points
+    let j = check("double_integrator_time", 2.0, 2e-3);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 2.0).abs() < 4e-3);
+}
+
+#[test]
+fn double_integrator_maximum_distance() {
+    // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2); bang-bang, as above
+    check("double_integrator_reach", 0.25, 2e-3);
+}
+
+#[test]
+fn linear_hypersensitive_closed_form() {
+    // J = 1.6730939784 (closed form of the Dymos test); the solution is a
+    // sum of exponentials e^(+-sqrt(2) t): smooth, but with boundary layers
+    // of width ~0.7 on [0, 10], resolved by 40 points to well below 1e-5
+    check("hypersensitive_linear", 1.673_093_978_4, 1e-5);
+}
+
+#[test]
+fn moon_lander_minimum_fuel() {
+    // J* = 8.7831006565, tf* = 4.2394379103 (analytic free fall then full
+    // thrust); one switch, as for the double integrator: 1e-3
+    let j = check("moon_lander", 8.783_100_656_5, 1e-3);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-2);
+}
+
+#[test]
+fn zermelo_linear_shear_current() {
+    // tf* = 5.457865263561 (analytic: tan theta = tan theta0 + t); the
+    // solution is smooth (theta = atan(c + t)): spectral accuracy at 40 points
+    check("zermelo", 5.457_865_263_561, 1e-7);
+}
+
+#[test]
+#[ignore = "12 s in release, minutes in a debug build: cargo test --release --test validation -- --ignored"]
+fn orbit_raising_maximum_radius() {
+    // r(tf) = 1.5252777 (validation.md, reproduced with two LGR meshes to 1e-8);
+    // smooth, but 40 points on one interval leave about 5e-5
+    check("orbit_raising", 1.525_277_7, 1e-4);
+}
