@@ -83,3 +83,36 @@ fn orbit_raising_maximum_radius() {
     // smooth, but 40 points on one interval leave about 5e-5
     check("orbit_raising", 1.525_277_7, 1e-4);
 }
+
+#[test]
+fn bench_of_a_directory_prints_the_table_against_the_references() {
+    // a directory of two small models: the command behind models/README.md
+    let dir = std::env::temp_dir().join(format!("ocp-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for m in ["block_move", "zermelo"] {
+        std::fs::copy(
+            format!("{}/models/{m}.ocp", env!("CARGO_MANIFEST_DIR")),
+            dir.join(format!("{m}.ocp")),
+        )
+        .unwrap();
+    }
+    let (code, out, err) = common::ocp(&["bench", dir.to_str().unwrap()]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(code, 0, "{out}\n{err}");
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| ")).collect();
+    assert_eq!(rows.len(), 3, "header and two models:\n{out}");
+    assert!(
+        rows[1].starts_with("| block_move | 12 | 12.0000000000 |"),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2].starts_with("| zermelo | 5.457865263561 | 5.45786526"),
+        "{}",
+        rows[2]
+    );
+    assert!(
+        rows.iter().skip(1).all(|r| r.ends_with("| Solved |")),
+        "{out}"
+    );
+}

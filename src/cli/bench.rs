@@ -33,6 +33,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
         .transpose()?;
     let file = args.next_positional().context("bench needs a model file")?;
     std::mem::replace(args, Args::new(vec![])).finish()?;
+    if std::path::Path::new(&file).is_dir() {
+        return table(std::path::Path::new(&file), &solver_kv);
+    }
     let compiled = match ocp_dsl::compile_file(std::path::Path::new(&file), &sets) {
         Ok(c) => c,
         Err(ocp_dsl::DslError::Invalid { rendered, .. }) => {
@@ -98,4 +101,75 @@ pub fn run(args: &mut Args) -> Result<i32> {
         );
     }
     Ok(0)
+}
+
+/// The value of a `# reference: VALUE` line in a model file's header.
+pub fn reference_of(text: &str) -> Option<f64> {
+    text.lines()
+        .take_while(|l| l.starts_with('#') || l.trim().is_empty())
+        .find_map(|l| l.trim_start_matches('#').trim().strip_prefix("reference:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+}
+
+/// `ocp bench DIR`: solves every model of a directory with its default
+/// guess and prints a Markdown table against the `# reference:` values of
+/// the files' headers.
+fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ocp"))
+        .collect();
+    files.sort();
+    println!(
+        "| model | reference | ours | relative error | nodes | iterations | time (s) | status |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut failed = 0;
+    for f in &files {
+        let name = f
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        let text =
+            std::fs::read_to_string(f).with_context(|| format!("cannot read {}", f.display()))?;
+        let reference = reference_of(&text);
+        let compiled = match ocp_dsl::compile_file(f, &[]) {
+            Ok(c) => c,
+            Err(e) => {
+                println!("| {name} | | | | | | | invalid model: {e} |");
+                failed += 1;
+                continue;
+            }
+        };
+        let model = &compiled.model;
+        let opts = options(model, solver_kv, None, true)?;
+        let kind = if model.info().seed.is_some() {
+            "pso"
+        } else {
+            "linear"
+        };
+        let t0 = Instant::now();
+        let guess = make_guess(model, kind, None, true)?;
+        let mut backend = qp::backend(&opts.qp)
+            .with_context(|| format!("QP backend '{}' is not built in", opts.qp))?;
+        let s = solve(model, &guess, &solve_options(&opts), backend.as_mut())?;
+        let secs = t0.elapsed().as_secs_f64();
+        let (rs, es) = match reference {
+            Some(r) => (
+                format!("{r}"),
+                format!("{:.1e}", (s.objective - r).abs() / r.abs().max(1e-300)),
+            ),
+            None => ("-".into(), "-".into()),
+        };
+        if !s.status.is_success() {
+            failed += 1;
+        }
+        println!(
+            "| {name} | {rs} | {:.10} | {es} | {} | {} | {secs:.2} | {} |",
+            s.objective, opts.nodes, s.iterations, s.status
+        );
+    }
+    Ok(if failed == 0 { 0 } else { 3 })
 }

@@ -51,5 +51,6 @@ commands:
         re-run the checks between nodes (dense path constraints, re-simulation,
         ODE error per interval) on a saved solution
   bench FILE [--repeat R] [--nodes N] [--solver key=value]...
+  bench DIR [--solver key=value]...   (every model of DIR against its '# reference:')
         solve with each guess (linear, spline, pso) R times; print the table of medians
 ";
