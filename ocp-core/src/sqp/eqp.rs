@@ -98,94 +98,49 @@ pub fn newton_step(
     let rows: Vec<usize> = (0..m).filter(|&i| active.rows[i] != 0).collect();
     let vars: Vec<usize> = (0..n).filter(|&j| active.vars[j] != 0).collect();
     let na = rows.len() + vars.len();
-    let dim = n + na;
-    let mut slot = vec![usize::MAX; m];
-    for (k, &i) in rows.iter().enumerate() {
-        slot[i] = n + k;
-    }
-    let mut t: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    let mut h: Vec<Triplet<usize, usize, f64>> = Vec::new();
     for col in 0..n {
         for p in w_upper.colptr[col]..w_upper.colptr[col + 1] {
             let (r, v) = (w_upper.rowval[p], w_upper.nzval[p]);
-            t.push(Triplet::new(r, col, v));
+            h.push(Triplet::new(r, col, v));
             if r != col {
-                t.push(Triplet::new(col, r, v));
+                h.push(Triplet::new(col, r, v));
             }
         }
     }
-    for col in 0..n {
-        for p in jac.colptr[col]..jac.colptr[col + 1] {
-            let r = jac.rowval[p];
-            if slot[r] != usize::MAX {
-                t.push(Triplet::new(slot[r], col, jac.nzval[p]));
-                t.push(Triplet::new(col, slot[r], jac.nzval[p]));
-            }
-        }
-    }
-    for (k, &j) in vars.iter().enumerate() {
-        t.push(Triplet::new(n + rows.len() + k, j, 1.0));
-        t.push(Triplet::new(j, n + rows.len() + k, 1.0));
-    }
-    // a tiny regularization of the constraint block keeps the LU away from
-    // exact zeros on the diagonal without changing the step measurably
-    for k in 0..na {
-        t.push(Triplet::new(n + k, n + k, -1e-14));
-    }
-    let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &t).map_err(|_| false)?;
-    let lu = kkt.sp_lu().map_err(|_| false)?;
-    let mut rhs = faer::Mat::<f64>::zeros(dim, 1);
-    for j in 0..n {
-        rhs[(j, 0)] = -g[j];
-    }
-    for (k, &i) in rows.iter().enumerate() {
+    let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+    for &i in &rows {
         let target = match active.rows[i] {
             1 | 2 => cu[i],
             _ => cl[i],
         };
-        rhs[(n + k, 0)] = target - c[i];
+        rhs.push(target - c[i]);
     }
-    for (k, &j) in vars.iter().enumerate() {
+    for &j in &vars {
         let target = match active.vars[j] {
             1 | 2 => xu[j],
             _ => xl[j],
         };
-        rhs[(n + rows.len() + k, 0)] = target - x[j];
+        rhs.push(target - x[j]);
     }
-    let sol = lu.solve(&rhs);
-    let d: Vec<f64> = (0..n).map(|j| sol[(j, 0)]).collect();
-    if d.iter().any(|v| !v.is_finite()) {
-        return Err(false);
-    }
+    let sol = solve_kkt(h, jac, &rows, &vars, 1e-14, &rhs).ok_or(false)?;
+    let d: Vec<f64> = sol[..n].to_vec();
     let mut changed = false;
     let mut lambda = vec![0.0; m];
-    let scale = 1.0 + (0..na).fold(0.0f64, |a, k| a.max(sol[(n + k, 0)].abs()));
+    let scale = 1.0 + sol[n..n + na].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (k, &i) in rows.iter().enumerate() {
-        let y = sol[(n + k, 0)];
-        match active.rows[i] {
-            1 if y < -1e-8 * scale => {
-                active.rows[i] = 0;
-                changed = true;
-            }
-            -1 if y > 1e-8 * scale => {
-                active.rows[i] = 0;
-                changed = true;
-            }
-            _ => {}
+        let y = sol[n + k];
+        if wrong_sign(active.rows[i], y, scale) {
+            active.rows[i] = 0;
+            changed = true;
         }
         lambda[i] = y;
     }
     for (k, &j) in vars.iter().enumerate() {
-        let z = sol[(n + rows.len() + k, 0)];
-        match active.vars[j] {
-            1 if z < -1e-8 * scale => {
-                active.vars[j] = 0;
-                changed = true;
-            }
-            -1 if z > 1e-8 * scale => {
-                active.vars[j] = 0;
-                changed = true;
-            }
-            _ => {}
+        let z = sol[n + rows.len() + k];
+        if wrong_sign(active.vars[j], z, scale) {
+            active.vars[j] = 0;
+            changed = true;
         }
     }
     // the inactive side must stay satisfied to first order
@@ -240,40 +195,71 @@ pub fn least_squares_multipliers(
     if rows.is_empty() {
         return lambda;
     }
-    let mut slot = vec![usize::MAX; m];
-    for (k, &i) in rows.iter().enumerate() {
-        slot[i] = n + k;
-    }
-    let dim = n + rows.len();
-    let mut t: Vec<Triplet<usize, usize, f64>> = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
-    for col in 0..n {
-        for p in jac.colptr[col]..jac.colptr[col + 1] {
-            let r = jac.rowval[p];
-            if slot[r] != usize::MAX {
-                t.push(Triplet::new(slot[r], col, jac.nzval[p]));
-                t.push(Triplet::new(col, slot[r], jac.nzval[p]));
-            }
-        }
-    }
-    for k in 0..rows.len() {
-        t.push(Triplet::new(n + k, n + k, -1e-12));
-    }
-    let Ok(kkt) = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &t) else {
+    let identity = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
+    let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+    rhs.resize(n + rows.len(), 0.0);
+    let Some(sol) = solve_kkt(identity, jac, &rows, &[], 1e-12, &rhs) else {
         return lambda;
     };
-    let Ok(lu) = kkt.sp_lu() else {
-        return lambda;
-    };
-    let mut rhs = faer::Mat::<f64>::zeros(dim, 1);
-    for j in 0..n {
-        rhs[(j, 0)] = -g[j];
-    }
-    let sol = lu.solve(&rhs);
-    let est: Vec<f64> = (0..rows.len()).map(|k| sol[(n + k, 0)]).collect();
-    if est.iter().all(|v| v.is_finite() && v.abs() <= max_abs) {
+    let est = &sol[n..];
+    if est.iter().all(|v| v.abs() <= max_abs) {
         for (k, &i) in rows.iter().enumerate() {
             lambda[i] = est[k];
         }
     }
     lambda
+}
+
+/// True if a multiplier has the wrong sign for its side (+1 upper, -1 lower).
+fn wrong_sign(side: i8, v: f64, scale: f64) -> bool {
+    match side {
+        1 => v < -1e-8 * scale,
+        -1 => v > 1e-8 * scale,
+        _ => false,
+    }
+}
+
+/// Solves `[H A'; A -eps I] [d; y] = rhs` with sparse LU, where `h` holds
+/// the triplets of `H` (both triangles, over the `n` unknowns) and `A`
+/// stacks the Jacobian rows `rows` and unit rows for the variables `vars`.
+/// The tiny `eps` keeps the LU away from exact zeros on the diagonal without
+/// changing the answer measurably. None when the matrix is singular or the
+/// answer not finite.
+fn solve_kkt(
+    mut h: Vec<Triplet<usize, usize, f64>>,
+    jac: &Csc,
+    rows: &[usize],
+    vars: &[usize],
+    eps: f64,
+    rhs: &[f64],
+) -> Option<Vec<f64>> {
+    let n = jac.ncols;
+    let na = rows.len() + vars.len();
+    let dim = n + na;
+    let mut slot = vec![usize::MAX; jac.nrows];
+    for (k, &i) in rows.iter().enumerate() {
+        slot[i] = n + k;
+    }
+    for col in 0..n {
+        for p in jac.colptr[col]..jac.colptr[col + 1] {
+            let r = jac.rowval[p];
+            if slot[r] != usize::MAX {
+                h.push(Triplet::new(slot[r], col, jac.nzval[p]));
+                h.push(Triplet::new(col, slot[r], jac.nzval[p]));
+            }
+        }
+    }
+    for (k, &j) in vars.iter().enumerate() {
+        h.push(Triplet::new(n + rows.len() + k, j, 1.0));
+        h.push(Triplet::new(j, n + rows.len() + k, 1.0));
+    }
+    for k in 0..na {
+        h.push(Triplet::new(n + k, n + k, -eps));
+    }
+    let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &h).ok()?;
+    let lu = kkt.sp_lu().ok()?;
+    let b = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
+    let sol = lu.solve(&b);
+    let out: Vec<f64> = (0..dim).map(|i| sol[(i, 0)]).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
 }

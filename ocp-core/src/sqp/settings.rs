@@ -25,10 +25,11 @@ pub struct SqpSettings {
     /// Smallest eigenvalue kept when convexifying, relative to the largest
     /// of each element (default 1e-8); an absolute floor of the same size applies.
     pub min_eigenvalue: f64,
-    /// Initial step bound (infinity norm, scaled variables; default 1).
+    /// Safety box on each step (infinity norm, scaled variables; default 10),
+    /// cut tenfold for the iteration while the QP has no usable answer.
     pub initial_step_bound: f64,
-    /// Initial penalty on constraint violation in the l1 merit function and
-    /// the elastic QP (default 1, raised as the multipliers require).
+    /// Initial penalty on constraint violation in the elastic QP (default 1,
+    /// raised as the multipliers require).
     pub elastic_penalty: f64,
     /// Print the iteration log (default true).
     pub print: bool,

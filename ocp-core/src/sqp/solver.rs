@@ -1,7 +1,8 @@
-//! The SQP driver: a line-search SQP on the l1 merit function with a step
-//! bound, second-order correction and an elastic QP when the linearized
-//! constraints are inconsistent. Every QP answer is checked (its status, and
-//! that the step is finite) before it is used.
+//! The SQP driver: a filter line-search SQP with a proximal term, a
+//! second-order correction, an elastic QP when the linearized constraints
+//! are inconsistent, a feasibility restoration, and Newton steps on the
+//! QP's active set for the local phase. Every QP answer is checked (its
+//! status, and that the step is finite) before it is used.
 
 use super::eqp::{least_squares_multipliers, newton_step, ActiveSet};
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
@@ -306,10 +307,11 @@ pub fn solve(
             let r = done(SqpStatus::Solved, result, cur.x, cur.f, &lambda, &zb);
             return finish(nlp, r, &cl, &cu, &log);
         }
-        if pr <= 100.0 * settings.constr_tol
+        // within 100 x the tolerances: "acceptable"
+        let near = pr <= 100.0 * settings.constr_tol
             && du <= 100.0 * settings.tol
-            && comp <= 100.0 * settings.tol
-        {
+            && comp <= 100.0 * settings.tol;
+        if near {
             acceptable += 1;
             if acceptable >= settings.acceptable_iter {
                 let r = done(
@@ -352,6 +354,9 @@ pub fn solve(
             return finish(nlp, r, &cl, &cu, &log);
         }
 
+        // the local phase (Newton's step on the QP's active set with the
+        // exact Hessian) is tried after a full step
+        let try_newton = !bfgs && last_step.1 >= 1.0;
         // --- the QP's Hessian
         if !bfgs {
             if let Err(e) = nlp.hessian(&cur.x, 1.0, &lambda, &mut hvals) {
@@ -367,17 +372,18 @@ pub fn solve(
                 );
                 return finish(nlp, r, &cl, &cu, &log);
             }
-            hess_raw.fill(elements, &hvals, 0.0);
+            if try_newton {
+                hess_raw.fill(elements, &hvals, 0.0);
+            }
             for (el, v) in elements.iter().zip(hvals.iter_mut()) {
                 convexify(v, el.indices.len(), settings.min_eigenvalue);
             }
         }
         hess.fill(elements, &hvals, settings.min_eigenvalue + mu);
 
-        // --- the step: the QP (elastic with the merit's penalty when its
-        // constraints are inconsistent) inside a generous box, then a
-        // backtracking line search on the l1 merit `f + nu * violation`
-        // with a second-order correction when the full step is refused
+        // --- the step: the QP (elastic with the penalty nu when its
+        // constraints are inconsistent) inside the safety box, cut tenfold
+        // while the QP has no usable answer
         let lo: Vec<f64> = (0..m).map(|i| cl[i] - cur.c[i]).collect();
         let hi: Vec<f64> = (0..m).map(|i| cu[i] - cur.c[i]).collect();
         let mut qp_message = String::new();
@@ -414,9 +420,6 @@ pub fn solve(
             }
         }
         let Some((d, lam_qp, elastic)) = found else {
-            let near = pr <= 100.0 * settings.constr_tol
-                && du <= 100.0 * settings.tol
-                && comp <= 100.0 * settings.tol;
             let status = if near {
                 SqpStatus::SolvedAcceptable
             } else {
@@ -499,9 +502,7 @@ pub fn solve(
         };
         let tiny = norm_inf(&d) <= 1e-14 * (1.0 + norm_inf(&cur.x));
         let mut accepted: Option<(Point, Vec<f64>, f64, bool)> = None;
-        // the local phase: Newton's step on the QP's active set with the
-        // exact Hessian, when the last step was a full one
-        if !bfgs && !elastic && !restoring && !tiny && last_step.1 >= 1.0 {
+        if try_newton && !elastic && !restoring && !tiny {
             let mut act =
                 ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu));
             // a few rounds of active-set changes, then the step or nothing
@@ -536,8 +537,8 @@ pub fn solve(
                 }
             }
         }
-        let mut alpha = if accepted.is_some() { 0.0 } else { 1.0 };
-        while alpha >= 1e-8 {
+        let mut alpha = 1.0;
+        while accepted.is_none() && alpha >= 1e-8 {
             if let Some((p, th)) = trial(&d, alpha) {
                 if tiny {
                     accepted = Some((p, lam_qp.clone(), alpha, true));
@@ -576,9 +577,6 @@ pub fn solve(
             alpha *= 0.5;
         }
         let Some((next, lam_new, alpha, f_type)) = accepted else {
-            let near = pr <= 100.0 * settings.constr_tol
-                && du <= 100.0 * settings.tol
-                && comp <= 100.0 * settings.tol;
             if near {
                 let r = done_best(
                     SqpStatus::SolvedAcceptable,
