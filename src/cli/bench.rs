@@ -1,8 +1,6 @@
 use super::args::{parse_sets, Args};
-use super::solve::{make_guess, options, solve_options};
+use super::solve::{default_kind, options, seed_and_solve};
 use anyhow::{Context, Result};
-use ocp_core::qp;
-use ocp_core::solve::solve;
 use ocp_core::OcpModel;
 use std::time::Instant;
 
@@ -67,11 +65,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
         let mut status = String::new();
         for _ in 0..repeat.max(1) {
             let t0 = Instant::now();
-            let guess = make_guess(model, g, None, true)?;
-            let ts = t0.elapsed().as_secs_f64();
-            let mut backend = qp::backend(&opts.qp)
-                .with_context(|| format!("QP backend '{}' is not built in", opts.qp))?;
-            let s = solve(model, &guess, &solve_options(&opts), backend.as_mut())?;
+            let (s, ts) = seed_and_solve(model, &opts, g, None, true)?;
             obj.push(s.objective);
             it.push(s.iterations as f64);
             seed.push(ts);
@@ -145,16 +139,8 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         };
         let model = &compiled.model;
         let opts = options(model, solver_kv, None, true)?;
-        let kind = if model.info().seed.is_some() {
-            "pso"
-        } else {
-            "linear"
-        };
         let t0 = Instant::now();
-        let guess = make_guess(model, kind, None, true)?;
-        let mut backend = qp::backend(&opts.qp)
-            .with_context(|| format!("QP backend '{}' is not built in", opts.qp))?;
-        let s = solve(model, &guess, &solve_options(&opts), backend.as_mut())?;
+        let (s, _) = seed_and_solve(model, &opts, default_kind(model), None, true)?;
         let secs = t0.elapsed().as_secs_f64();
         let (rs, es) = match reference {
             Some(r) => (

@@ -141,25 +141,8 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let t_parse = t_start.elapsed().as_secs_f64();
     let model = &compiled.model;
     let opts = options(model, &solver_kv, nodes, quiet || json)?;
-    let t_seed = Instant::now();
-    let kind = guess_kind.unwrap_or_else(|| {
-        if model.info().seed.is_some() {
-            "pso".into()
-        } else {
-            "linear".into()
-        }
-    });
-    let guess = make_guess(model, &kind, rng, quiet || json)?;
-    let t_seed = t_seed.elapsed().as_secs_f64();
-    let mut backend = qp::backend(&opts.qp).with_context(|| {
-        format!(
-            "QP backend '{}' is not built in (available: {})",
-            opts.qp,
-            qp::backends().join(", ")
-        )
-    })?;
-    let so = solve_options(&opts);
-    let sol = solve(model, &guess, &so, backend.as_mut())?;
+    let kind = guess_kind.unwrap_or_else(|| default_kind(model).into());
+    let (sol, t_seed) = seed_and_solve(model, &opts, &kind, rng, quiet || json)?;
     let total = t_start.elapsed().as_secs_f64();
     let report = ocp_core::verify::verify(model, &sol.trajectory, 100);
     let mut summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
@@ -191,6 +174,38 @@ pub fn solve_options(opts: &Options) -> SolveOptions {
         },
         sqp: opts.sqp.clone(),
     }
+}
+
+/// The guess a model gets when none is named: its `seed` block's, else linear.
+pub fn default_kind(model: &dyn OcpModel) -> &'static str {
+    if model.info().seed.is_some() {
+        "pso"
+    } else {
+        "linear"
+    }
+}
+
+/// Makes the guess `kind` and solves from it: the solution and the seconds
+/// the guess took.
+pub fn seed_and_solve(
+    model: &dyn OcpModel,
+    opts: &Options,
+    kind: &str,
+    rng: Option<u64>,
+    quiet: bool,
+) -> Result<(OcpSolution, f64)> {
+    let t_seed = Instant::now();
+    let guess = make_guess(model, kind, rng, quiet)?;
+    let t_seed = t_seed.elapsed().as_secs_f64();
+    let mut backend = qp::backend(&opts.qp).with_context(|| {
+        format!(
+            "QP backend '{}' is not built in (available: {})",
+            opts.qp,
+            qp::backends().join(", ")
+        )
+    })?;
+    let sol = solve(model, &guess, &solve_options(opts), backend.as_mut())?;
+    Ok((sol, t_seed))
 }
 
 /// The initial guess named on the command line.
