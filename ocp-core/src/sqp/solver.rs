@@ -219,6 +219,13 @@ pub fn solve(
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None; // (theta, f, x, lambda)
     let mut last_step = (0.0, 0.0);
     let mut flags = String::new();
+    // ends the solve with `status` and the best iterate seen
+    macro_rules! stop_best {
+        ($status:expr, $message:expr) => {{
+            let r = done_best($status, $message, result, &best, cur, &lambda, &zb, start);
+            return finish(nlp, r, &cl, &cu, &log);
+        }};
+    }
     log.line(" iter     objective      inf_pr    inf_du    ||d||     alpha   qp   time(s)");
     for iter in 0..=settings.max_iter {
         // --- optimality at the current point
@@ -328,30 +335,10 @@ pub fn solve(
             acceptable = 0;
         }
         if iter == settings.max_iter {
-            let r = done_best(
-                SqpStatus::MaxIterations,
-                None,
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
-            );
-            return finish(nlp, r, &cl, &cu, &log);
+            stop_best!(SqpStatus::MaxIterations, None);
         }
         if start.elapsed().as_secs_f64() > settings.time_limit {
-            let r = done_best(
-                SqpStatus::TimeLimit,
-                None,
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
-            );
-            return finish(nlp, r, &cl, &cu, &log);
+            stop_best!(SqpStatus::TimeLimit, None);
         }
 
         // the local phase (Newton's step on the QP's active set with the
@@ -360,17 +347,7 @@ pub fn solve(
         // --- the QP's Hessian
         if !bfgs {
             if let Err(e) = nlp.hessian(&cur.x, 1.0, &lambda, &mut hvals) {
-                let r = done_best(
-                    SqpStatus::NumericalError,
-                    Some(e.to_string()),
-                    result,
-                    &best,
-                    cur,
-                    &lambda,
-                    &zb,
-                    start,
-                );
-                return finish(nlp, r, &cl, &cu, &log);
+                stop_best!(SqpStatus::NumericalError, Some(e.to_string()));
             }
             if try_newton {
                 hess_raw.fill(elements, &hvals, 0.0);
@@ -425,17 +402,7 @@ pub fn solve(
             } else {
                 SqpStatus::QpFailed
             };
-            let r = done_best(
-                status,
-                Some(qp_message),
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
-            );
-            return finish(nlp, r, &cl, &cu, &log);
+            stop_best!(status, Some(qp_message));
         };
         let mut jd = vec![0.0; m];
         jac.matrix.mul_add(&d, &mut jd);
@@ -449,20 +416,8 @@ pub fn solve(
             {
                 infeasible_steps += 1;
                 if infeasible_steps >= 3 {
-                    let r = done_best(
-                        SqpStatus::LocallyInfeasible,
-                        Some(
-                            "the linearized constraints are inconsistent and no step reduces their violation"
-                                .into(),
-                        ),
-                        result,
-                        &best,
-                        cur,
-                        &lambda,
-                        &zb,
-                        start,
-                    );
-                    return finish(nlp, r, &cl, &cu, &log);
+                    let why = "the linearized constraints are inconsistent and no step reduces their violation";
+                    stop_best!(SqpStatus::LocallyInfeasible, Some(why.into()));
                 }
             }
         } else {
@@ -578,17 +533,7 @@ pub fn solve(
         }
         let Some((next, lam_new, alpha, f_type)) = accepted else {
             if near {
-                let r = done_best(
-                    SqpStatus::SolvedAcceptable,
-                    None,
-                    result,
-                    &best,
-                    cur,
-                    &lambda,
-                    &zb,
-                    start,
-                );
-                return finish(nlp, r, &cl, &cu, &log);
+                stop_best!(SqpStatus::SolvedAcceptable, None);
             }
             if !restoring && theta > 0.0 {
                 // no acceptable point along d: restore feasibility, taking
@@ -599,7 +544,7 @@ pub fn solve(
                 flags.push('R');
                 continue;
             }
-            let r = done_best(
+            stop_best!(
                 if restoring {
                     SqpStatus::LocallyInfeasible
                 } else {
@@ -609,15 +554,8 @@ pub fn solve(
                     "the feasibility restoration found no point that reduces the violation".into()
                 } else {
                     "the line search found no acceptable point along the step".into()
-                }),
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
+                })
             );
-            return finish(nlp, r, &cl, &cu, &log);
         };
         // a step that reaches the box says the QP's model is flat there (an
         // LP-like QP, its multipliers taken by the box): more proximal weight
@@ -659,17 +597,7 @@ pub fn solve(
             .gradient(&cur.x, &mut g)
             .and_then(|_| nlp.jacobian(&cur.x, &mut jv))
         {
-            let r = done_best(
-                SqpStatus::NumericalError,
-                Some(e.to_string()),
-                result,
-                &best,
-                cur,
-                &lambda,
-                &zb,
-                start,
-            );
-            return finish(nlp, r, &cl, &cu, &log);
+            stop_best!(SqpStatus::NumericalError, Some(e.to_string()));
         }
         jac.fill(&jv);
         // skip updates from steps at rounding level: their y is noise
