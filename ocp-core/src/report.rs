@@ -92,6 +92,28 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
         .zip(&sol.statics)
         .map(|(v, x)| (v.name.clone(), json!(x)))
         .collect();
+    let costates = sol.costates.as_ref().map(|c| {
+        let by_state = |v: &[Vec<f64>]| -> Map<String, Value> {
+            info.states
+                .iter()
+                .enumerate()
+                .map(|(k, s)| {
+                    (
+                        s.name.clone(),
+                        json!(v.iter().map(|l| l[k]).collect::<Vec<_>>()),
+                    )
+                })
+                .collect()
+        };
+        let finals: Map<String, Value> = info
+            .states
+            .iter()
+            .zip(&c.lambda_final)
+            .map(|(s, l)| (s.name.clone(), json!(l)))
+            .collect();
+        json!({"t": c.t, "lambda": by_state(&c.lambda), "lambda_final": finals,
+               "hamiltonian": c.hamiltonian, "autonomous": c.autonomous})
+    });
     json!({
         "problem": info.name,
         "status": sol.status.to_string(),
@@ -102,6 +124,7 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
         "mesh": sol.mesh.intervals.iter().map(|iv| json!({"start": iv.start, "end": iv.end, "points": iv.points})).collect::<Vec<_>>(),
         "nodes": {"t": node_t, "states": node_states, "t_controls": control_t, "controls": node_controls},
         "dense": {"t": d.t, "states": ds, "controls": dc},
+        "costates": costates,
         "trajectory": serde_json::to_value(&sol.trajectory).unwrap_or(Value::Null),
     })
 }

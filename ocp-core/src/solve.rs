@@ -6,7 +6,10 @@ use crate::problem::{OcpModel, Sense};
 use crate::qp::QpSolver;
 use crate::seed::InitialGuess;
 use crate::sqp::{self, SqpResult, SqpSettings, SqpStatus};
-use crate::transcription::{Gpm, GpmSettings, Mesh, Trajectory, TranscriptionError};
+use crate::transcription::mesh::{RefineSettings, RefineStop};
+use crate::transcription::{Costates, Gpm, GpmSettings, Mesh, Trajectory, TranscriptionError};
+use crate::verify::{check_mesh, MeshCheck};
+use serde::{Deserialize, Serialize};
 
 /// What to solve with.
 #[derive(Clone, Debug)]
@@ -14,6 +17,8 @@ pub struct SolveOptions {
     pub mesh: Mesh,
     pub gpm: GpmSettings,
     pub sqp: SqpSettings,
+    /// hp mesh refinement after the first solve (`mesh = hp`), or none.
+    pub refine: Option<RefineSettings>,
 }
 
 /// A solved (or attempted) problem.
@@ -32,6 +37,8 @@ pub struct OcpSolution {
     /// Where it is: the constraint's name.
     pub max_violation_at: Option<String>,
     pub seconds: f64,
+    /// Costate and Hamiltonian estimates from the multipliers.
+    pub costates: Option<Costates>,
     pub sqp: SqpResult,
 }
 
@@ -86,6 +93,167 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
         max_violation: worst,
         max_violation_at: at,
         seconds: r.seconds,
+        costates: (r.lambda.len() == l.m).then(|| gpm.costates(&r.x, &r.lambda)),
         sqp: r,
+    }
+}
+
+/// One mesh of a refinement run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshIteration {
+    pub intervals: usize,
+    pub points: usize,
+    pub status: SqpStatus,
+    pub objective: f64,
+    pub iterations: usize,
+    pub qp_iterations: usize,
+    /// Largest relative ODE error over the intervals.
+    pub max_ode_error: f64,
+    /// Smallest dense-grid margin of a path constraint or bound.
+    pub min_margin: f64,
+    pub seconds: f64,
+}
+
+/// How a refinement run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MeshOutcome {
+    /// One mesh only (`mesh = none`).
+    Fixed,
+    /// Error and margin tolerances met.
+    Converged,
+    /// `max_mesh_iter` refinements made without meeting them.
+    MaxMeshIterations,
+    /// The next mesh would have more than `max_total_points` points.
+    TooManyPoints,
+    /// The SQP failed on a mesh; the run stopped there.
+    SolveFailed,
+}
+
+/// A solve with its mesh history.
+#[derive(Clone, Debug)]
+pub struct RefinedSolution {
+    pub solution: OcpSolution,
+    pub history: Vec<MeshIteration>,
+    pub outcome: MeshOutcome,
+}
+
+impl RefinedSolution {
+    /// SQP iterations over every mesh.
+    pub fn total_iterations(&self) -> usize {
+        self.history.iter().map(|h| h.iterations).sum()
+    }
+    /// SQP seconds over every mesh.
+    pub fn total_seconds(&self) -> f64 {
+        self.history.iter().map(|h| h.seconds).sum()
+    }
+}
+
+/// The guess of a solved trajectory, for the next mesh.
+pub fn trajectory_guess(traj: Trajectory) -> InitialGuess<'static> {
+    let (t0, span) = (traj.t0, traj.tf - traj.t0);
+    InitialGuess {
+        statics: traj.statics.clone(),
+        trajectory: Box::new(move |frac: f64| {
+            let t = t0 + span * frac;
+            (traj.state_at(t), traj.control_at(t))
+        }),
+    }
+}
+
+/// Solves on `options.mesh`, then, with `options.refine`, refines the mesh
+/// until every interval's ODE error and dense-grid margin meet the
+/// tolerances, warm-starting each mesh from the previous solution. Without
+/// `refine` this is [`solve`] with a one-entry history.
+pub fn solve_refined(
+    model: &dyn OcpModel,
+    guess: &InitialGuess,
+    options: &SolveOptions,
+    qp: &mut dyn QpSolver,
+) -> Result<RefinedSolution, TranscriptionError> {
+    let started = std::time::Instant::now();
+    let print = options.sqp.print;
+    let mut history = Vec::new();
+    let mut sol = solve(model, guess, options, qp)?;
+    let Some(rs) = &options.refine else {
+        let check = check_mesh(model, &sol.trajectory, 100);
+        history.push(entry(&sol, &check));
+        return Ok(RefinedSolution {
+            solution: sol,
+            history,
+            outcome: MeshOutcome::Fixed,
+        });
+    };
+    let mut opts = options.clone();
+    loop {
+        let check = check_mesh(model, &sol.trajectory, 100);
+        let e = entry(&sol, &check);
+        if print {
+            eprintln!(
+                "mesh {:>2}: {:>3} intervals {:>4} points  {}  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
+                history.len(),
+                e.intervals,
+                e.points,
+                e.status,
+                e.objective,
+                e.iterations,
+                e.max_ode_error,
+                e.min_margin,
+                started.elapsed().as_secs_f64()
+            );
+        }
+        history.push(e);
+        if !sol.status.is_success() {
+            return Ok(done(sol, history, MeshOutcome::SolveFailed));
+        }
+        let next = match sol.mesh.refine(
+            &check.ode_error,
+            &check.control_error,
+            &check.interval_margin,
+            rs,
+        ) {
+            Ok(m) => m,
+            Err(RefineStop::Converged) => {
+                return Ok(done(sol, history, MeshOutcome::Converged));
+            }
+            Err(RefineStop::TooManyPoints) => {
+                return Ok(done(sol, history, MeshOutcome::TooManyPoints));
+            }
+        };
+        if history.len() > rs.max_iter {
+            return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
+        }
+        opts.mesh = next;
+        let warm = trajectory_guess(sol.trajectory.clone());
+        sol = solve(model, &warm, &opts, qp)?;
+    }
+}
+
+fn entry(sol: &OcpSolution, check: &MeshCheck) -> MeshIteration {
+    MeshIteration {
+        intervals: sol.mesh.intervals.len(),
+        points: sol.mesh.total_points(),
+        status: sol.status,
+        objective: sol.objective,
+        iterations: sol.iterations,
+        qp_iterations: sol.qp_iterations,
+        max_ode_error: check.ode_error.iter().cloned().fold(0.0, f64::max),
+        min_margin: check
+            .interval_margin
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min),
+        seconds: sol.seconds,
+    }
+}
+
+fn done(
+    solution: OcpSolution,
+    history: Vec<MeshIteration>,
+    outcome: MeshOutcome,
+) -> RefinedSolution {
+    RefinedSolution {
+        solution,
+        history,
+        outcome,
     }
 }

@@ -6,7 +6,7 @@
 //! as in the Patterson-Hager-Rao method).
 
 use crate::problem::OcpModel;
-use crate::transcription::legendre::lg_nodes_weights;
+use crate::transcription::legendre::{legendre, lg_nodes_weights};
 use crate::transcription::Trajectory;
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +40,96 @@ pub struct VerificationReport {
     pub resim_completed: bool,
     /// Relative ODE error estimate per mesh interval.
     pub ode_error: Vec<f64>,
+    /// Smallest margin of any path constraint or state bound per mesh
+    /// interval on the dense grid (a control polynomial that overshoots its
+    /// bound between nodes near a switch is reported in `worst_bound` but
+    /// does not count here: a vehicle applies the control saturated).
+    pub interval_margin: Vec<f64>,
+    /// How constant the Hamiltonian is (from the costate estimates).
+    pub hamiltonian: Option<HamiltonianCheck>,
+}
+
+/// The Hamiltonian along the solution, from the costate estimates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HamiltonianCheck {
+    /// No function depends on `t` explicitly: H should be constant.
+    pub autonomous: bool,
+    pub mean: f64,
+    /// `(max H - min H) / max(1, |mean H|)` over the LG points.
+    pub variation: f64,
+}
+
+impl VerificationReport {
+    /// Adds the Hamiltonian check from costate estimates.
+    pub fn attach_costates(&mut self, c: &crate::transcription::Costates) {
+        let n = c.hamiltonian.len().max(1) as f64;
+        self.hamiltonian = Some(HamiltonianCheck {
+            autonomous: c.autonomous,
+            mean: c.hamiltonian.iter().sum::<f64>() / n,
+            variation: c.hamiltonian_variation(),
+        });
+    }
+}
+
+/// What the mesh refinement needs: per interval, the smallest margin on the
+/// dense grid and the relative ODE error.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshCheck {
+    pub interval_margin: Vec<f64>,
+    pub ode_error: Vec<f64>,
+    /// See [`control_errors`].
+    pub control_error: Vec<f64>,
+}
+
+/// The dense-grid margins and ODE errors per interval (no re-simulation).
+pub fn check_mesh(
+    model: &dyn OcpModel,
+    traj: &Trajectory,
+    samples_per_interval: usize,
+) -> MeshCheck {
+    let m = dense_margins(model, traj, samples_per_interval);
+    MeshCheck {
+        interval_margin: m.interval,
+        ode_error: ode_errors(model, traj),
+        control_error: control_errors(traj),
+    }
+}
+
+/// How well each interval resolves its controls: the two highest Legendre
+/// coefficients of each control polynomial (degree `N - 1` through the `N`
+/// LG points, exact by Gauss quadrature), relative to `1 + max |u_c|` on the
+/// interval, times the interval's fraction of the horizon (the size of the
+/// control error's effect on the states). Large near a corner or a switch
+/// of the control, which the ODE error alone does not see when the
+/// dynamics are linear in the control.
+pub fn control_errors(traj: &Trajectory) -> Vec<f64> {
+    traj.intervals
+        .iter()
+        .map(|iv| {
+            let n = iv.controls.len();
+            if n < 2 {
+                return 0.0;
+            }
+            let (_, w) = lg_nodes_weights(n);
+            let tau = &iv.tau[1..];
+            let nu = iv.controls[0].len();
+            let mut worst: f64 = 0.0;
+            for c in 0..nu {
+                let umax = iv.controls.iter().map(|u| u[c].abs()).fold(0.0, f64::max);
+                let coef = |j: usize| {
+                    (2 * j + 1) as f64 / 2.0
+                        * (0..n)
+                            .map(|i| w[i] * iv.controls[i][c] * legendre(j, tau[i]).0)
+                            .sum::<f64>()
+                };
+                let tail = (n.saturating_sub(2).max(1)..n)
+                    .map(|j| coef(j).abs())
+                    .fold(0.0, f64::max);
+                worst = worst.max(tail / (1.0 + umax));
+            }
+            worst * (iv.end - iv.start)
+        })
+        .collect()
 }
 
 fn margin_of(v: f64, lo: f64, hi: f64) -> f64 {
@@ -68,16 +158,19 @@ fn dynamics(
     out[..nx].to_vec()
 }
 
-/// Runs every check on `traj`.
-pub fn verify(
-    model: &dyn OcpModel,
-    traj: &Trajectory,
-    samples_per_interval: usize,
-) -> VerificationReport {
+struct DenseMargins {
+    path: Vec<Margin>,
+    worst_bound: Option<Margin>,
+    interval: Vec<f64>,
+}
+
+/// Path constraints and bounds at `spi` samples strictly inside each
+/// interval: the Gauss controls are not defined at the interval ends (the
+/// polynomial would be extrapolated).
+fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMargins {
     let info = model.info();
     let d = info.dims();
-    let (t0, tf) = (traj.t0, traj.tf);
-    let span = tf - t0;
+    let (t0, span) = (traj.t0, traj.tf - traj.t0);
     let mut out = vec![0.0; d.point_outputs()];
     let mut z = Vec::with_capacity(d.point_inputs());
     let mut path: Vec<Margin> = info
@@ -90,10 +183,9 @@ pub fn verify(
         })
         .collect();
     let mut worst_bound: Option<Margin> = None;
-    let spi = samples_per_interval.max(2);
-    // samples strictly inside each interval: the Gauss controls are not
-    // defined at the interval ends (the polynomial would be extrapolated)
+    let mut interval = Vec::with_capacity(traj.intervals.len());
     for iv in &traj.intervals {
+        let mut worst_here = f64::INFINITY;
         for k in 0..spi {
             let frac = iv.start + (iv.end - iv.start) * (k as f64 + 0.5) / spi as f64;
             let t = t0 + span * frac;
@@ -102,18 +194,23 @@ pub fn verify(
             let _ = dynamics(model, &x, &u, &traj.statics, t, &mut z, &mut out);
             for (p, c) in info.path.iter().enumerate() {
                 let m = margin_of(out[d.nx + p], c.lower, c.upper);
+                worst_here = worst_here.min(m);
                 if m < path[p].margin {
                     path[p].margin = m;
                     path[p].t = t;
                 }
             }
-            for (v, val) in info
+            for (j, (v, val)) in info
                 .states
                 .iter()
                 .zip(&x)
                 .chain(info.controls.iter().zip(&u))
+                .enumerate()
             {
                 let m = margin_of(*val, v.lower, v.upper);
+                if j < d.nx {
+                    worst_here = worst_here.min(m);
+                }
                 if worst_bound.as_ref().is_none_or(|w| m < w.margin) {
                     worst_bound = Some(Margin {
                         name: v.name.clone(),
@@ -123,8 +220,31 @@ pub fn verify(
                 }
             }
         }
+        interval.push(worst_here);
     }
-    let worst_path = path
+    DenseMargins {
+        path,
+        worst_bound,
+        interval,
+    }
+}
+
+/// Runs every check on `traj`.
+pub fn verify(
+    model: &dyn OcpModel,
+    traj: &Trajectory,
+    samples_per_interval: usize,
+) -> VerificationReport {
+    let info = model.info();
+    let d = info.dims();
+    let (t0, tf) = (traj.t0, traj.tf);
+    let span = tf - t0;
+    let mut out = vec![0.0; d.point_outputs()];
+    let mut z = Vec::with_capacity(d.point_inputs());
+    let spi = samples_per_interval.max(2);
+    let margins = dense_margins(model, traj, spi);
+    let worst_path = margins
+        .path
         .iter()
         .min_by(|a, b| a.margin.total_cmp(&b.margin))
         .cloned();
@@ -239,19 +359,47 @@ pub fn verify(
         .map(|i| (x[i] - traj.final_state[i]).abs())
         .collect();
 
-    // ODE error per interval: quadrature of f along the collocated polynomial
+    let ode_error = ode_errors(model, traj);
+    VerificationReport {
+        samples_per_interval: spi,
+        path: margins.path,
+        worst_path,
+        worst_bound: margins.worst_bound,
+        resim_max_deviation: dev,
+        resim_final_error,
+        resim_completed: completed,
+        ode_error,
+        interval_margin: margins.interval,
+        hamiltonian: None,
+    }
+}
+
+/// The relative ODE error of each interval: the state from an accurate
+/// quadrature of the dynamics along the collocated state and control
+/// polynomials (`N + 1` sub-intervals of 8 Gauss points each) against the
+/// collocated state, per component relative to `1 + max |x_c|` on the
+/// interval (Patterson, Hager and Rao 2015).
+fn ode_errors(model: &dyn OcpModel, traj: &Trajectory) -> Vec<f64> {
+    let d = model.info().dims();
+    let nx = d.nx;
+    let (t0, span) = (traj.t0, traj.tf - traj.t0);
+    let mut out = vec![0.0; d.point_outputs()];
+    let mut z = Vec::with_capacity(d.point_inputs());
     let (gq, gw) = lg_nodes_weights(8);
-    let ode_error = traj
-        .intervals
+    traj.intervals
         .iter()
         .map(|iv| {
             let n_check = iv.tau.len() + 1;
             let ta = t0 + span * iv.start;
             let tb = t0 + span * iv.end;
             let xa = traj.state_at(ta);
-            let xmax = (0..=n_check)
-                .flat_map(|j| traj.state_at(ta + (tb - ta) * j as f64 / n_check as f64))
-                .fold(1.0f64, |a, v| a.max(v.abs()));
+            let mut xmax = vec![0.0f64; nx];
+            for j in 0..=n_check {
+                let xs = traj.state_at(ta + (tb - ta) * j as f64 / n_check as f64);
+                for c in 0..nx {
+                    xmax[c] = xmax[c].max(xs[c].abs());
+                }
+            }
             let mut worst: f64 = 0.0;
             let mut integral = vec![0.0; nx];
             let mut prev = ta;
@@ -276,20 +424,11 @@ pub fn verify(
                 prev = tj;
                 let xc = traj.state_at(tj);
                 for i in 0..nx {
-                    worst = worst.max((xa[i] + integral[i] - xc[i]).abs() / (1.0 + xmax));
+                    let e = (xa[i] + integral[i] - xc[i]).abs() / (1.0 + xmax[i]);
+                    worst = worst.max(if e.is_finite() { e } else { f64::INFINITY });
                 }
             }
             worst
         })
-        .collect();
-    VerificationReport {
-        samples_per_interval: spi,
-        path,
-        worst_path,
-        worst_bound,
-        resim_max_deviation: dev,
-        resim_final_error,
-        resim_completed: completed,
-        ode_error,
-    }
+        .collect()
 }

@@ -65,11 +65,12 @@ pub fn run(args: &mut Args) -> Result<i32> {
         let mut status = String::new();
         for _ in 0..repeat.max(1) {
             let t0 = Instant::now();
-            let (s, ts) = seed_and_solve(model, &opts, g, None, true)?;
+            let (r, ts) = seed_and_solve(model, &opts, g, None, true)?;
+            let s = &r.solution;
             obj.push(s.objective);
-            it.push(s.iterations as f64);
+            it.push(r.total_iterations() as f64);
             seed.push(ts);
-            sol_t.push(s.seconds);
+            sol_t.push(r.total_seconds());
             tot.push(t0.elapsed().as_secs_f64());
             status = s.status.to_string();
         }
@@ -140,7 +141,8 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         let model = &compiled.model;
         let opts = options(model, solver_kv, None, true)?;
         let t0 = Instant::now();
-        let (s, _) = seed_and_solve(model, &opts, default_kind(model), None, true)?;
+        let (r, _) = seed_and_solve(model, &opts, default_kind(model), None, true)?;
+        let s = &r.solution;
         let secs = t0.elapsed().as_secs_f64();
         let (rs, es) = match reference {
             Some(r) => (
@@ -154,7 +156,10 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         }
         println!(
             "| {name} | {rs} | {:.10} | {es} | {} | {} | {secs:.2} | {} |",
-            s.objective, opts.nodes, s.iterations, s.status
+            s.objective,
+            s.mesh.total_points(),
+            r.total_iterations(),
+            s.status
         );
     }
     Ok(if failed == 0 { 0 } else { 3 })

@@ -4,8 +4,9 @@ use ocp_core::problem::OptionValue;
 use ocp_core::qp;
 use ocp_core::seed::pso::{pso_seed, PsoSettings};
 use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
-use ocp_core::solve::{solve, OcpSolution, SolveOptions};
+use ocp_core::solve::{solve_refined, MeshOutcome, OcpSolution, RefinedSolution, SolveOptions};
 use ocp_core::sqp::{HessianMode, SqpSettings};
+use ocp_core::transcription::mesh::RefineSettings;
 use ocp_core::transcription::{GpmSettings, Mesh};
 use ocp_core::OcpModel;
 use std::time::Instant;
@@ -13,10 +14,13 @@ use std::time::Instant;
 /// The solver options of a model file, overridden by `--solver key=value`.
 pub struct Options {
     pub nodes: usize,
-    pub segments: usize,
+    /// Mesh intervals; unset: 1, or `ceil(nodes / 8)` with `mesh = hp`.
+    pub segments: Option<usize>,
     pub sqp: SqpSettings,
     pub scaling: bool,
     pub qp: String,
+    /// `mesh = hp`: the refinement settings.
+    pub refine: Option<RefineSettings>,
 }
 
 fn num(v: &OptionValue) -> f64 {
@@ -41,14 +45,17 @@ pub fn options(
 ) -> Result<Options> {
     let mut o = Options {
         nodes: 40,
-        segments: 1,
+        segments: None,
         sqp: SqpSettings {
             print: !quiet,
             ..SqpSettings::default()
         },
         scaling: true,
         qp: "clarabel".into(),
+        refine: None,
     };
+    let mut refine = RefineSettings::default();
+    let mut hp = false;
     let mut all: Vec<(String, OptionValue)> = model.info().solver_options.clone();
     for s in overrides {
         let (k, v) = s
@@ -69,7 +76,7 @@ pub fn options(
     for (k, v) in &all {
         match k.as_str() {
             "nodes" => o.nodes = num(v) as usize,
-            "segments" => o.segments = num(v) as usize,
+            "segments" => o.segments = Some(num(v) as usize),
             "tol" => o.sqp.tol = num(v),
             "constr_tol" => o.sqp.constr_tol = num(v),
             "max_iter" => o.sqp.max_iter = num(v) as usize,
@@ -84,8 +91,14 @@ pub fn options(
             "scaling" => o.scaling = text(v) != "none",
             "qp" => o.qp = text(v),
             "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
+            "mesh" => hp = text(v) == "hp",
+            "mesh_tol" => refine.tol = num(v),
+            "max_mesh_iter" => refine.max_iter = num(v) as usize,
             _ => {}
         }
+    }
+    if hp {
+        o.refine = Some(refine);
     }
     if let Some(n) = nodes {
         if n < 2 {
@@ -142,18 +155,22 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let model = &compiled.model;
     let opts = options(model, &solver_kv, nodes, quiet || json)?;
     let kind = guess_kind.unwrap_or_else(|| default_kind(model).into());
-    let (sol, t_seed) = seed_and_solve(model, &opts, &kind, rng, quiet || json)?;
+    let (run, t_seed) = seed_and_solve(model, &opts, &kind, rng, quiet || json)?;
+    let sol = &run.solution;
     let total = t_start.elapsed().as_secs_f64();
-    let report = ocp_core::verify::verify(model, &sol.trajectory, 100);
-    let mut summary = summary_json(model, &sol, &kind, opts.nodes, t_parse, t_seed, total);
+    let mut report = ocp_core::verify::verify(model, &sol.trajectory, 100);
+    if let Some(c) = &sol.costates {
+        report.attach_costates(c);
+    }
+    let mut summary = summary_json(model, &run, &kind, t_parse, t_seed, total);
     summary = add_verification(&summary, &report);
     if let Some(dir) = &out_dir {
-        write_outputs(model, &sol, &summary, std::path::Path::new(dir))?;
+        write_outputs(model, sol, &summary, std::path::Path::new(dir))?;
     }
     if json {
         println!("{summary}");
     } else {
-        print_summary(model, &sol, &kind, t_parse, t_seed, total);
+        print_summary(model, &run, &kind, t_parse, t_seed, total);
         print_verification(model, &report);
         if let Some(dir) = &out_dir {
             println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
@@ -165,14 +182,23 @@ pub fn run(args: &mut Args) -> Result<i32> {
 /// The mesh, transcription and SQP settings of the options.
 pub fn solve_options(opts: &Options) -> SolveOptions {
     SolveOptions {
-        mesh: Mesh::uniform(
-            opts.segments,
-            opts.nodes.div_ceil(opts.segments.max(1)).max(1),
-        ),
+        mesh: Mesh::uniform(segments(opts), opts.nodes.div_ceil(segments(opts)).max(1)),
         gpm: GpmSettings {
             scaling: opts.scaling,
         },
         sqp: opts.sqp.clone(),
+        refine: opts.refine.clone(),
+    }
+}
+
+/// The initial mesh's intervals: `segments`, else one, or with `mesh = hp`
+/// intervals of about 8 points (a single high-degree interval would make
+/// the refinement's first solve dense and slow).
+fn segments(opts: &Options) -> usize {
+    match (opts.segments, &opts.refine) {
+        (Some(k), _) => k.max(1),
+        (None, None) => 1,
+        (None, Some(_)) => opts.nodes.div_ceil(8).max(1),
     }
 }
 
@@ -185,15 +211,15 @@ pub fn default_kind(model: &dyn OcpModel) -> &'static str {
     }
 }
 
-/// Makes the guess `kind` and solves from it: the solution and the seconds
-/// the guess took.
+/// Makes the guess `kind` and solves from it (through the mesh refinement
+/// when it is on): the solution and the seconds the guess took.
 pub fn seed_and_solve(
     model: &dyn OcpModel,
     opts: &Options,
     kind: &str,
     rng: Option<u64>,
     quiet: bool,
-) -> Result<(OcpSolution, f64)> {
+) -> Result<(RefinedSolution, f64)> {
     let t_seed = Instant::now();
     let guess = make_guess(model, kind, rng, quiet)?;
     let t_seed = t_seed.elapsed().as_secs_f64();
@@ -204,7 +230,7 @@ pub fn seed_and_solve(
             qp::backends().join(", ")
         )
     })?;
-    let sol = solve(model, &guess, &solve_options(opts), backend.as_mut())?;
+    let sol = solve_refined(model, &guess, &solve_options(opts), backend.as_mut())?;
     Ok((sol, t_seed))
 }
 
@@ -404,17 +430,29 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
         "  ode      largest relative error per interval {oe:.3e} ({} intervals)",
         r.ode_error.len()
     );
+    if let Some(h) = &r.hamiltonian {
+        println!(
+            "  costate  Hamiltonian mean {:+.6e}, variation {:.3e}{}",
+            h.mean,
+            h.variation,
+            if h.autonomous {
+                " (autonomous: should be about 0)"
+            } else {
+                " (time appears explicitly: H need not be constant)"
+            }
+        );
+    }
 }
 
 pub fn summary_json(
     model: &dyn OcpModel,
-    sol: &OcpSolution,
+    run: &RefinedSolution,
     guess: &str,
-    nodes: usize,
     parse: f64,
     seed: f64,
     total: f64,
 ) -> String {
+    let sol = &run.solution;
     let info = model.info();
     let statics: serde_json::Map<String, serde_json::Value> = info
         .statics
@@ -428,24 +466,32 @@ pub fn summary_json(
         "objective": sol.objective,
         "statics": statics,
         "guess": guess,
-        "nodes": nodes,
-        "iterations": sol.iterations,
-        "qp_iterations": sol.qp_iterations,
-        "seconds": {"parse": parse, "seed": seed, "solve": sol.seconds, "total": total},
+        "nodes": sol.mesh.total_points(),
+        "iterations": run.total_iterations(),
+        "qp_iterations": run.history.iter().map(|h| h.qp_iterations).sum::<usize>(),
+        "seconds": {"parse": parse, "seed": seed, "solve": run.total_seconds(), "total": total},
         "max_violation": sol.max_violation,
         "max_violation_at": sol.max_violation_at,
+        "mesh": {
+            "outcome": run.outcome,
+            "intervals": sol.mesh.intervals.len(),
+            "points": sol.mesh.intervals.iter().map(|iv| iv.points).collect::<Vec<_>>(),
+            "breaks": sol.mesh.intervals.iter().map(|iv| iv.start).chain([1.0]).collect::<Vec<_>>(),
+            "history": run.history,
+        },
     })
     .to_string()
 }
 
 fn print_summary(
     model: &dyn OcpModel,
-    sol: &OcpSolution,
+    run: &RefinedSolution,
     guess: &str,
     parse: f64,
     seed: f64,
     total: f64,
 ) {
+    let sol = &run.solution;
     let info = model.info();
     println!("problem   {}", info.name);
     println!("status    {} ({})", sol.status, sol.status.describe());
@@ -469,14 +515,39 @@ fn print_summary(
                 .unwrap_or_default()
         );
     }
+    let outcome = match run.outcome {
+        MeshOutcome::Fixed => String::new(),
+        MeshOutcome::Converged => format!(", refined {} time(s), converged", run.history.len() - 1),
+        MeshOutcome::MaxMeshIterations => format!(
+            ", refined {} time(s), stopped at max_mesh_iter before the tolerance",
+            run.history.len() - 1
+        ),
+        MeshOutcome::TooManyPoints => format!(
+            ", refined {} time(s), stopped: the next mesh would be too large",
+            run.history.len() - 1
+        ),
+        MeshOutcome::SolveFailed => format!(
+            ", refined {} time(s), stopped: the solve on the last mesh failed",
+            run.history.len() - 1
+        ),
+    };
     println!(
-        "mesh      {} interval(s), {} LG points; guess {guess}",
+        "mesh      {} interval(s), {} LG points{outcome}; guess {guess}",
         sol.mesh.intervals.len(),
         sol.mesh.total_points()
     );
     println!(
-        "sqp       {} iterations, {} QP iterations",
-        sol.iterations, sol.qp_iterations
+        "sqp       {} iterations{}",
+        run.total_iterations(),
+        if run.history.len() > 1 {
+            format!(
+                " over {} meshes ({} on the last)",
+                run.history.len(),
+                sol.iterations
+            )
+        } else {
+            format!(", {} QP iterations", sol.qp_iterations)
+        }
     );
     println!(
         "violation {:.3e}{}",
@@ -488,6 +559,6 @@ fn print_summary(
     );
     println!(
         "time      parse {parse:.3} s, seed {seed:.3} s, solve {:.3} s, total {total:.3} s",
-        sol.seconds
+        run.total_seconds()
     );
 }

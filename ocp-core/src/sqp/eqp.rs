@@ -11,7 +11,8 @@
 //! [ A  0  ] [ lambda ] = - [ c_A - b ]
 //! ```
 //!
-//! solved with a sparse LU (faer). Near a minimizer that satisfies the
+//! solved with a sparse LDL' (QDLDL, AMD ordering, iterative refinement;
+//! faer's sparse LU when that fails). Near a minimizer that satisfies the
 //! second-order conditions this is the step of a quadratically convergent
 //! method. The SQP takes it only when it keeps every inactive linearized
 //! constraint satisfied, gives multipliers of the right signs, and is
@@ -256,10 +257,106 @@ fn solve_kkt(
     for k in 0..na {
         h.push(Triplet::new(n + k, n + k, -eps));
     }
+    if let Some(x) = solve_ldl(&h, dim, n, rhs) {
+        return Some(x);
+    }
     let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &h).ok()?;
     let lu = kkt.sp_lu().ok()?;
     let b = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
     let sol = lu.solve(&b);
     let out: Vec<f64> = (0..dim).map(|i| sol[(i, 0)]).collect();
     out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// The symmetric KKT system by a sparse LDL' factorization (QDLDL, with
+/// AMD ordering and no pivoting) of the matrix with `+-1e-9` added to the
+/// diagonal, then iterative refinement against the exact matrix. A symmetric ordering keeps the fill of the banded
+/// multi-interval KKT systems small, where an unsymmetric LU's column
+/// ordering did not. None when the refined residual is not small: the
+/// caller then uses the LU.
+fn solve_ldl(
+    h: &[Triplet<usize, usize, f64>],
+    dim: usize,
+    n: usize,
+    rhs: &[f64],
+) -> Option<Vec<f64>> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+    // upper triangle, duplicates summed, a diagonal entry in every column
+    let mut t: Vec<(usize, usize, f64)> = h
+        .iter()
+        .filter(|e| e.row <= e.col)
+        .map(|e| (e.col, e.row, e.val))
+        .chain((0..dim).map(|j| (j, j, 0.0)))
+        .collect();
+    t.sort_unstable_by_key(|&(c, r, _)| (c, r));
+    let mut colptr = vec![0usize; dim + 1];
+    let (mut rowval, mut nzval) = (Vec::with_capacity(t.len()), Vec::with_capacity(t.len()));
+    let mut last = (usize::MAX, usize::MAX);
+    for &(c, r, v) in &t {
+        if (c, r) == last {
+            *nzval.last_mut().unwrap() += v;
+        } else {
+            rowval.push(r);
+            nzval.push(v);
+            colptr[c + 1] += 1;
+            last = (c, r);
+        }
+    }
+    for j in 0..dim {
+        colptr[j + 1] += colptr[j];
+    }
+    // the factorized matrix: +delta on the unknowns' diagonal and -delta on
+    // the multipliers', so that neither a variable without curvature nor a
+    // redundant active constraint makes a zero pivot (refinement removes it)
+    let mut reg = nzval.clone();
+    for j in 0..dim {
+        let p = colptr[j + 1] - 1; // the diagonal is last in its column
+        reg[p] += if j < n { 1e-9 } else { -1e-9 };
+    }
+    let k = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), nzval);
+    let kr = CscMatrix::new(dim, dim, colptr, rowval, reg);
+    let settings = QDLDLSettingsBuilder::default()
+        .regularize_enable(false)
+        .build()
+        .ok()?;
+    // a zero pivot: the active set is degenerate (more active constraints
+    // than unknowns, or dependent ones); the LU copes better
+    let mut f = QDLDLFactorisation::new(&kr, Some(settings)).ok()?;
+    // y = K x with K symmetric, stored as its upper triangle
+    let mul = |x: &[f64]| {
+        let mut y = vec![0.0; dim];
+        for c in 0..dim {
+            for p in k.colptr[c]..k.colptr[c + 1] {
+                let (r, v) = (k.rowval[p], k.nzval[p]);
+                y[r] += v * x[c];
+                if r != c {
+                    y[c] += v * x[r];
+                }
+            }
+        }
+        y
+    };
+    let mut x = rhs.to_vec();
+    f.solve(&mut x);
+    let bnorm = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for _ in 0..10 {
+        let kx = mul(&x);
+        let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
+        let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !rn.is_finite() {
+            return None;
+        }
+        if rn <= 1e-12 * (1.0 + bnorm) {
+            return Some(x);
+        }
+        f.solve(&mut r);
+        x.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
+    }
+    let kx = mul(&x);
+    let rn = rhs
+        .iter()
+        .zip(&kx)
+        .fold(0.0f64, |a, (b, v)| a.max((b - v).abs()));
+    (rn <= 1e-9 * (1.0 + bnorm) && x.iter().all(|v| v.is_finite())).then_some(x)
 }

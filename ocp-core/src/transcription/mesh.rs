@@ -96,3 +96,144 @@ impl Mesh {
         self.intervals.iter().map(|i| i.points).sum()
     }
 }
+
+/// Settings of the hp mesh refinement (`solver { mesh = hp; ... }`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RefineSettings {
+    /// Target relative ODE error per interval (`mesh_tol`).
+    pub tol: f64,
+    /// Most refinements after the first solve (`max_mesh_iter`).
+    pub max_iter: usize,
+    /// Points of a new sub-interval after a split.
+    pub min_points: usize,
+    /// Highest number of points an interval is raised to before it is split.
+    pub max_points: usize,
+    /// Smallest accepted margin of a path constraint or bound on the dense
+    /// grid; an interval below it is split.
+    pub margin_tol: f64,
+    /// No mesh is made with more points than this.
+    pub max_total_points: usize,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        RefineSettings {
+            tol: 1e-6,
+            max_iter: 10,
+            min_points: 4,
+            max_points: 12,
+            margin_tol: 1e-6,
+            max_total_points: 2000,
+        }
+    }
+}
+
+/// Why [`Mesh::refine`] gave no new mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RefineStop {
+    /// Every interval meets the error and margin tolerances.
+    Converged,
+    /// The next mesh would exceed `max_total_points`.
+    TooManyPoints,
+}
+
+impl Mesh {
+    /// The next mesh of the Patterson-Hager-Rao ph strategy, from the
+    /// relative ODE error and the smallest dense-grid margin of each
+    /// interval. An interval with error `e > tol` and `N` points needs
+    /// `P = ceil(log(e / tol) / log(N))` more points: it gets them if
+    /// `N + P <= max_points` (the solution is smooth there, so the degree
+    /// pays), else it is split into `max(2, ceil((N + P) / min_points))`
+    /// equal intervals of `min_points` points. An interval whose error is
+    /// small but whose margin is below `-margin_tol` (a constraint crossed
+    /// between the nodes, typically near a corner) or whose control error
+    /// (see `verify::control_errors`) is above `sqrt(tol)` (a corner or
+    /// switch of the control) is halved: near an optimum the objective's
+    /// error is of the order of the square of the control's.
+    pub fn refine(
+        &self,
+        errors: &[f64],
+        control_errors: &[f64],
+        margins: &[f64],
+        s: &RefineSettings,
+    ) -> Result<Mesh, RefineStop> {
+        let mut out = Vec::new();
+        let mut changed = false;
+        for (k, iv) in self.intervals.iter().enumerate() {
+            let e = errors.get(k).copied().unwrap_or(0.0);
+            let crossed = margins.get(k).is_some_and(|&m| m < -s.margin_tol)
+                || control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
+            let n = iv.points;
+            let split = |parts: usize, points: usize, out: &mut Vec<MeshInterval>| {
+                let h = (iv.end - iv.start) / parts as f64;
+                for p in 0..parts {
+                    out.push(MeshInterval {
+                        start: iv.start + h * p as f64,
+                        end: if p + 1 == parts {
+                            iv.end
+                        } else {
+                            iv.start + h * (p + 1) as f64
+                        },
+                        points,
+                    });
+                }
+            };
+            if e > s.tol || !e.is_finite() {
+                changed = true;
+                let p = if e.is_finite() && n > 1 {
+                    ((e / s.tol).ln() / (n as f64).ln()).ceil().max(1.0) as usize
+                } else {
+                    s.max_points
+                };
+                if n + p <= s.max_points && !crossed {
+                    out.push(MeshInterval {
+                        points: n + p,
+                        ..iv.clone()
+                    });
+                } else {
+                    let parts = (n + p).div_ceil(s.min_points.max(1)).clamp(2, 64);
+                    split(parts, s.min_points.max(1), &mut out);
+                }
+            } else if crossed {
+                changed = true;
+                split(2, n.div_ceil(2).max(s.min_points.max(1)), &mut out);
+            } else {
+                out.push(iv.clone());
+            }
+        }
+        if !changed {
+            return Err(RefineStop::Converged);
+        }
+        let mesh = Mesh { intervals: out };
+        if mesh.total_points() > s.max_total_points {
+            return Err(RefineStop::TooManyPoints);
+        }
+        Ok(mesh)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refine_raises_degree_splits_and_halves() {
+        let m = Mesh::try_new(&[0.0, 0.25, 0.5, 1.0], &[4, 10, 6]).unwrap();
+        let s = RefineSettings::default();
+        // interval 0: e = 1e-4 with N = 4 needs P = ceil(log(100)/log(4)) = 4 -> 8 points;
+        // interval 1: e = 1e-2 with N = 10 needs P = 4 -> 14 > 12 -> split into 4 of 4;
+        // interval 2: accurate but crossed -> halved with 4 points each
+        let r = m
+            .refine(&[1e-4, 1e-2, 1e-8], &[0.0; 3], &[0.0, 0.0, -1e-3], &s)
+            .unwrap();
+        r.validate().unwrap();
+        let pts: Vec<usize> = r.intervals.iter().map(|i| i.points).collect();
+        assert_eq!(pts, vec![8, 4, 4, 4, 4, 4, 4]);
+        let breaks: Vec<f64> = r.intervals.iter().map(|i| i.start).collect();
+        assert_eq!(breaks, vec![0.0, 0.25, 0.3125, 0.375, 0.4375, 0.5, 0.75]);
+        assert_eq!(
+            m.refine(&[1e-8; 3], &[1e-8; 3], &[0.0; 3], &s),
+            Err(RefineStop::Converged)
+        );
+    }
+}

@@ -8,6 +8,6 @@ pub mod layout;
 pub mod legendre;
 pub mod mesh;
 
-pub use gpm::{Gpm, GpmSettings, TranscriptionError};
+pub use gpm::{Costates, Gpm, GpmSettings, TranscriptionError};
 pub use interpolation::Trajectory;
 pub use mesh::{Mesh, MeshInterval};
