@@ -14,6 +14,26 @@ pub struct Csc {
 }
 
 impl Csc {
+    /// The matrix of the columns `cols`, in that order.
+    pub fn select_columns(&self, cols: &[usize]) -> Csc {
+        let mut colptr = Vec::with_capacity(cols.len() + 1);
+        colptr.push(0);
+        let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
+        for &c in cols {
+            let r = self.colptr[c]..self.colptr[c + 1];
+            rowval.extend_from_slice(&self.rowval[r.clone()]);
+            nzval.extend_from_slice(&self.nzval[r]);
+            colptr.push(rowval.len());
+        }
+        Csc {
+            nrows: self.nrows,
+            ncols: cols.len(),
+            colptr,
+            rowval,
+            nzval,
+        }
+    }
+
     /// `y += A x`.
     pub fn mul_add(&self, x: &[f64], y: &mut [f64]) {
         for c in 0..self.ncols {

@@ -96,50 +96,85 @@ pub fn newton_step(
     active: &mut ActiveSet,
 ) -> Result<(Vec<f64>, Vec<f64>), bool> {
     let (n, m) = (g.len(), c.len());
-    let rows: Vec<usize> = (0..m).filter(|&i| active.rows[i] != 0).collect();
-    let vars: Vec<usize> = (0..n).filter(|&j| active.vars[j] != 0).collect();
-    let na = rows.len() + vars.len();
+    // variables at an active bound move exactly onto it: their columns go
+    // to the right-hand side, and the system is over the free ones only
+    let mut d = vec![0.0; n];
+    let mut col_of = vec![usize::MAX; n];
+    let mut free = Vec::with_capacity(n);
+    for j in 0..n {
+        match active.vars[j] {
+            0 => {
+                col_of[j] = free.len();
+                free.push(j);
+            }
+            1 | 2 => d[j] = xu[j] - x[j],
+            _ => d[j] = xl[j] - x[j],
+        }
+    }
+    let nf = free.len();
+    // W d_bound and J d_bound
+    let mut wd = vec![0.0; n];
+    sym_upper_mul_add(w_upper, &d, &mut wd);
+    let mut jd = vec![0.0; m];
+    jac.mul_add(&d, &mut jd);
+    // active rows with at least one free column (a row on fixed variables
+    // only, such as a defect on an arc where its state and control sit at
+    // bounds, is dependent: it is left out)
+    let mut has_free = vec![false; m];
+    for &j in &free {
+        for p in jac.colptr[j]..jac.colptr[j + 1] {
+            has_free[jac.rowval[p]] = true;
+        }
+    }
+    let rows: Vec<usize> = (0..m)
+        .filter(|&i| active.rows[i] != 0 && has_free[i])
+        .collect();
     let mut h: Vec<Triplet<usize, usize, f64>> = Vec::new();
     for col in 0..n {
+        if col_of[col] == usize::MAX {
+            continue;
+        }
         for p in w_upper.colptr[col]..w_upper.colptr[col + 1] {
             let (r, v) = (w_upper.rowval[p], w_upper.nzval[p]);
-            h.push(Triplet::new(r, col, v));
+            if col_of[r] == usize::MAX {
+                continue;
+            }
+            h.push(Triplet::new(col_of[r], col_of[col], v));
             if r != col {
-                h.push(Triplet::new(col, r, v));
+                h.push(Triplet::new(col_of[col], col_of[r], v));
             }
         }
     }
-    let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+    let mut rhs: Vec<f64> = free.iter().map(|&j| -g[j] - wd[j]).collect();
     for &i in &rows {
         let target = match active.rows[i] {
             1 | 2 => cu[i],
             _ => cl[i],
         };
-        rhs.push(target - c[i]);
+        rhs.push(target - c[i] - jd[i]);
     }
-    for &j in &vars {
-        let target = match active.vars[j] {
-            1 | 2 => xu[j],
-            _ => xl[j],
-        };
-        rhs.push(target - x[j]);
+    let jf = jac.select_columns(&free);
+    let sol = solve_kkt(h, &jf, &rows, &[], 1e-14, &rhs).ok_or(false)?;
+    for (k, &j) in free.iter().enumerate() {
+        d[j] = sol[k];
     }
-    let sol = solve_kkt(h, jac, &rows, &vars, 1e-14, &rhs).ok_or(false)?;
-    let d: Vec<f64> = sol[..n].to_vec();
     let mut changed = false;
     let mut lambda = vec![0.0; m];
-    let scale = 1.0 + sol[n..n + na].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = 1.0 + sol[nf..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (k, &i) in rows.iter().enumerate() {
-        let y = sol[n + k];
+        let y = sol[nf + k];
         if wrong_sign(active.rows[i], y, scale) {
             active.rows[i] = 0;
             changed = true;
         }
         lambda[i] = y;
     }
-    for (k, &j) in vars.iter().enumerate() {
-        let z = sol[n + rows.len() + k];
-        if wrong_sign(active.vars[j], z, scale) {
+    // bound multipliers from stationarity: z = -(g + W d + J' lambda)
+    let mut r = g.to_vec();
+    sym_upper_mul_add(w_upper, &d, &mut r);
+    jac.tr_mul_add(&lambda, &mut r);
+    for j in 0..n {
+        if matches!(active.vars[j], 1 | -1) && wrong_sign(active.vars[j], -r[j], scale) {
             active.vars[j] = 0;
             changed = true;
         }
@@ -176,6 +211,19 @@ pub fn newton_step(
         return Err(true);
     }
     Ok((d, lambda))
+}
+
+/// `y += W x` for a symmetric `W` stored as its upper triangle.
+fn sym_upper_mul_add(w: &Csc, x: &[f64], y: &mut [f64]) {
+    for col in 0..w.ncols {
+        for p in w.colptr[col]..w.colptr[col + 1] {
+            let (r, v) = (w.rowval[p], w.nzval[p]);
+            y[r] += v * x[col];
+            if r != col {
+                y[col] += v * x[r];
+            }
+        }
+    }
 }
 
 /// Least-squares multipliers of the equality rows at the start:
@@ -269,8 +317,10 @@ fn solve_kkt(
 }
 
 /// The symmetric KKT system by a sparse LDL' factorization (QDLDL, with
-/// AMD ordering and no pivoting) of the matrix with `+-1e-9` added to the
-/// diagonal, then iterative refinement against the exact matrix. A symmetric ordering keeps the fill of the banded
+/// AMD ordering and no pivoting) of the matrix with `+-1e-7` added to the
+/// diagonal, then iterative refinement against the exact matrix. When the
+/// refinement does not converge (a nearly singular matrix) the regularized
+/// solution is returned if it solves the regularized system accurately. A symmetric ordering keeps the fill of the banded
 /// multi-interval KKT systems small, where an unsymmetric LU's column
 /// ordering did not. None when the refined residual is not small: the
 /// caller then uses the LU.
@@ -308,14 +358,18 @@ fn solve_ldl(
     }
     // the factorized matrix: +delta on the unknowns' diagonal and -delta on
     // the multipliers', so that neither a variable without curvature nor a
-    // redundant active constraint makes a zero pivot (refinement removes it)
+    // redundant active constraint makes a zero pivot (refinement removes
+    // it). Not much smaller: eliminating a variable without curvature first
+    // puts entries of size 1/delta into the multipliers' block, and a
+    // -delta there must survive rounding against them.
+    const DELTA: f64 = 1e-7;
     let mut reg = nzval.clone();
     for j in 0..dim {
         let p = colptr[j + 1] - 1; // the diagonal is last in its column
-        reg[p] += if j < n { 1e-9 } else { -1e-9 };
+        reg[p] += if j < n { DELTA } else { -DELTA };
     }
     let k = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), nzval);
-    let kr = CscMatrix::new(dim, dim, colptr, rowval, reg);
+    let kr = CscMatrix::new(dim, dim, colptr, rowval, reg.clone());
     let settings = QDLDLSettingsBuilder::default()
         .regularize_enable(false)
         .build()
@@ -323,12 +377,13 @@ fn solve_ldl(
     // a zero pivot: the active set is degenerate (more active constraints
     // than unknowns, or dependent ones); the LU copes better
     let mut f = QDLDLFactorisation::new(&kr, Some(settings)).ok()?;
-    // y = K x with K symmetric, stored as its upper triangle
-    let mul = |x: &[f64]| {
+    // y = K x with K symmetric, stored as its upper triangle (values
+    // `vals`: the exact or the regularized matrix)
+    let mul_with = |vals: &[f64], x: &[f64]| {
         let mut y = vec![0.0; dim];
         for c in 0..dim {
             for p in k.colptr[c]..k.colptr[c + 1] {
-                let (r, v) = (k.rowval[p], k.nzval[p]);
+                let (r, v) = (k.rowval[p], vals[p]);
                 y[r] += v * x[c];
                 if r != c {
                     y[c] += v * x[r];
@@ -337,10 +392,12 @@ fn solve_ldl(
         }
         y
     };
+    let mul = |x: &[f64]| mul_with(&k.nzval, x);
     let mut x = rhs.to_vec();
     f.solve(&mut x);
+    let first = x.clone();
     let bnorm = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    for _ in 0..10 {
+    for _ in 0..20 {
         let kx = mul(&x);
         let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
         let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -358,5 +415,17 @@ fn solve_ldl(
         .iter()
         .zip(&kx)
         .fold(0.0f64, |a, (b, v)| a.max((b - v).abs()));
-    (rn <= 1e-9 * (1.0 + bnorm) && x.iter().all(|v| v.is_finite())).then_some(x)
+    if rn <= 1e-9 * (1.0 + bnorm) && x.iter().all(|v| v.is_finite()) {
+        return Some(x);
+    }
+    // nearly singular (no curvature along a control that enters linearly,
+    // dependent active constraints): the regularized (proximal) step, if
+    // the factorization solved its own system accurately (no pivoting can
+    // be unstable; then the LU)
+    let kx = mul_with(&reg, &first);
+    let rr = rhs
+        .iter()
+        .zip(&kx)
+        .fold(0.0f64, |a, (b, v)| a.max((b - v).abs()));
+    (rr <= 1e-10 * (1.0 + bnorm) && first.iter().all(|v| v.is_finite())).then_some(first)
 }
