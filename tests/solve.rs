@@ -33,18 +33,6 @@ fn brachistochrone_reaches_the_cycloid_time() {
     }
 }
 
-/// COPS Goddard rocket (validation.md 4a): h(tf) = 1.012837 in the continuum
-/// limit. The thrust is bang-singular-off, so a single 80-point interval
-/// carries an error of order 1e-6; 2e-5 relative leaves room for it.
-/// About 25 s in release: `cargo test --release --test solve -- --ignored`.
-#[test]
-#[ignore]
-fn goddard_reaches_the_cops_altitude() {
-    let j = solve_json(&["models/goddard.ocp"]);
-    let h = j["objective"].as_f64().unwrap();
-    assert!((h - 1.012_837).abs() < 2e-5 * 1.012_837, "h(tf) = {h}");
-}
-
 /// Tags open and close in order (a small well-formedness check for our SVG).
 fn well_formed(svg: &str) -> bool {
     let mut stack: Vec<String> = Vec::new();

@@ -34,23 +34,27 @@ fn block_move_is_exact() {
 #[test]
 fn bryson_denham_state_constrained() {
     // J* = 4/(9 l) = 4 for l = 1/9 (analytic). The state constraint has
-    // junction corners at t = 1/3 and 2/3 that a single 40-point polynomial
-    // cannot follow exactly: about 1e-5 relative (PSOPT's 40 points: 1.2e-4)
-    check("bryson_denham", 4.0, 1e-4);
+    // junction corners at t = 1/3 and 2/3 that a single polynomial cannot
+    // follow (40 points: about 5e-6; PSOPT's 40 points: 1.2e-4); the model
+    // asks for hp refinement, which must reach 1e-6 (issue #6)
+    check("bryson_denham", 4.0, 1e-6);
 }
 
 #[test]
 fn double_integrator_minimum_time_bang_bang() {
     // tf* = 2 sqrt(x0) = 2 (analytic); the control jumps once, at t = 1,
-    // which a polynomial resolves only to about 1e-3 at 40 points
-    let j = check("double_integrator_time", 2.0, 2e-3);
-    assert!((j["statics"]["tf"].as_f64().unwrap() - 2.0).abs() < 4e-3);
+    // which one polynomial resolves only to about 1e-3 at 40 points; the
+    // model asks for hp refinement, whose halving of the intervals with a
+    // control corner localizes the switch: the mesh tolerance, 1e-6
+    let j = check("double_integrator_time", 2.0, 1e-6);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 2.0).abs() < 2e-6);
 }
 
 #[test]
 fn double_integrator_maximum_distance() {
-    // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2); bang-bang, as above
-    check("double_integrator_reach", 0.25, 2e-3);
+    // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2); bang-bang and
+    // refined, as above
+    check("double_integrator_reach", 0.25, 1e-6);
 }
 
 #[test]
@@ -64,9 +68,9 @@ fn linear_hypersensitive_closed_form() {
 #[test]
 fn moon_lander_minimum_fuel() {
     // J* = 8.7831006565, tf* = 4.2394379103 (analytic free fall then full
-    // thrust); one switch, as for the double integrator: 1e-3
-    let j = check("moon_lander", 8.783_100_656_5, 1e-3);
-    assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-2);
+    // thrust); one switch, refined as for the double integrator: 1e-6
+    let j = check("moon_lander", 8.783_100_656_5, 1e-6);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-5);
 }
 
 #[test]

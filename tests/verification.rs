@@ -88,6 +88,8 @@ fn hp_refinement_reaches_bryson_denham_with_fewer_nodes_than_uniform() {
         "models/bryson_denham.ocp",
         "--quiet",
         "--solver",
+        "mesh=none",
+        "--solver",
         "segments=32",
         "--nodes",
         "128",
