@@ -81,6 +81,73 @@ fn zermelo_linear_shear_current() {
 }
 
 #[test]
+fn brachistochrone_psopt_and_gpops_data_sets() {
+    // 1a (PSOPT, y down, g = 9.8) tf* = 0.824759143157 and 1b (GPOPS-II, y up,
+    // g = 10) tf* = 0.8164698961603, both closed-form cycloids: smooth, so
+    // 40 points are accurate to far below 1e-7 (PSOPT's 40 nodes: 5e-8)
+    check("brachistochrone_psopt", 0.824_759_143_157, 1e-7);
+    check("brachistochrone_gpops", 0.816_469_896_160_3, 1e-7);
+}
+
+#[test]
+fn hypersensitive_tf_10000_needs_refinement() {
+    // Rao-Mease, tf = 10000: boundary layers of width ~1 at both ends. The
+    // references are the asymptotic formula (the finite-tf correction is
+    // e^(-sqrt(2) tf)): 3a J = 1.3308069049, 3b (Betts 10.7) 6.7241138099.
+    // Refinement to mesh_tol = 1e-6 (ODE error) leaves about 1e-6 in J
+    let a = check("hypersensitive_gpops", 1.330_806_904_9, 2e-6);
+    let b = check("hypersensitive_betts", 6.724_113_809_9, 2e-6);
+    for j in [a, b] {
+        assert_eq!(j["mesh"]["outcome"], "Converged");
+    }
+}
+
+#[test]
+fn goddard_propt_variant_is_told_apart() {
+    // the PROPT/PSOPT drag exp(-500 h) (validation.md 4b): h(tf) = 1.025341
+    // (7 digits, trapezoidal nh = 1600), far from COPS's 1.012837; bang-bang,
+    // refined: within the reference's own rounding (5e-7) plus 1e-6
+    check("goddard_propt", 1.025_341, 2e-6);
+}
+
+#[test]
+fn moon_lander_with_mass_maximum_final_mass() {
+    // m(tf) = 0.39535436, tf = 1.39680809 (shooting on free fall then full
+    // thrust with exact rocket-equation integrals, validation.md 8b);
+    // refined to mesh_tol = 1e-6 on the ODE error: 1e-5 on m(tf)
+    let j = check("moon_lander_mass", 0.395_354_36, 1e-5);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 1.396_808_09).abs() < 1e-4);
+}
+
+#[test]
+fn dubins_car_lsl_path() {
+    // tf* = 6.747143929054 (Dubins' theorem, the LSL word, validation.md 9b);
+    // bang-off-bang turn rate, refined: 1e-6
+    check("dubins", 6.747_143_929_054, 1e-6);
+}
+
+#[test]
+fn cart_pole_reaches_one_of_its_two_local_minima() {
+    // two local minima computed independently (validation.md 10d):
+    // 58.8076675 (the pole swings straight up) and 57.9447803 (it first swings
+    // back); refined to 1e-6, so either within 1e-6, and the test says which
+    let j = common::solve_json(&["models/cart_pole.ocp", "--quiet"]);
+    let obj = j["objective"].as_f64().unwrap();
+    let branches = [
+        (58.807_667_5, "swings straight up"),
+        (57.944_780_3, "swings back first"),
+    ];
+    let hit = branches
+        .iter()
+        .find(|(r, _)| (obj - r).abs() / r <= 1e-6)
+        .unwrap_or_else(|| panic!("J = {obj}: neither local minimum"));
+    eprintln!(
+        "cart-pole: J = {obj:.7}, the branch where the pole {}",
+        hit.1
+    );
+}
+
+#[test]
 #[ignore = "12 s in release, minutes in a debug build: cargo test --release --test validation -- --ignored"]
 fn orbit_raising_maximum_radius() {
     // r(tf) = 1.5252777 (validation.md, reproduced with two LGR meshes to 1e-8);

@@ -223,8 +223,14 @@ pub fn solve_refined(
             return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
         }
         opts.mesh = next;
-        let warm = trajectory_guess(sol.trajectory.clone());
-        sol = solve(model, &warm, &opts, qp)?;
+        // a solution whose ODE error is of the order of the states themselves
+        // is no better a start than the original guess
+        sol = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
+            let warm = trajectory_guess(sol.trajectory.clone());
+            solve(model, &warm, &opts, qp)?
+        } else {
+            solve(model, guess, &opts, qp)?
+        };
     }
 }
 

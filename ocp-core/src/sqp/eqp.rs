@@ -395,6 +395,10 @@ fn solve_ldl(
     let mul = |x: &[f64]| mul_with(&k.nzval, x);
     let mut x = rhs.to_vec();
     f.solve(&mut x);
+    // (f64::max ignores NaN, so the residual norms below cannot see it)
+    if !x.iter().all(|v| v.is_finite()) {
+        return None;
+    }
     let first = x.clone();
     let bnorm = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for _ in 0..20 {
@@ -409,6 +413,9 @@ fn solve_ldl(
         }
         f.solve(&mut r);
         x.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
     }
     let kx = mul(&x);
     let rn = rhs
