@@ -189,6 +189,9 @@ fn verification_of_the_brachistochrone_matches_the_closed_form() {
     assert_eq!(code, 0, "{err}");
     let r: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(r["ode_error"], v["ode_error"]);
+    // and the Hamiltonian check from the file's costates (min tf: H = -1)
+    let h = r["hamiltonian"]["mean"].as_f64().unwrap();
+    assert!((h + 1.0).abs() < 1e-7, "H = {h}");
     // a solution of another model is refused
     let (code, _, err) = ocp(&[
         "verify",

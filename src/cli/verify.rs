@@ -52,7 +52,21 @@ pub fn run(args: &mut Args) -> Result<i32> {
         }
     }
     traj.prepare();
-    let r = ocp_core::verify::verify(&compiled.model, &traj, samples);
+    let mut r = ocp_core::verify::verify(&compiled.model, &traj, samples);
+    // the Hamiltonian needs the multipliers: from the file's costates
+    let c = &j["costates"];
+    if let (Some(h), Some(autonomous)) = (c["hamiltonian"].as_array(), c["autonomous"].as_bool()) {
+        let h: Vec<f64> = h.iter().filter_map(|v| v.as_f64()).collect();
+        if !h.is_empty() {
+            r.attach_costates(&ocp_core::transcription::Costates {
+                t: vec![],
+                lambda: vec![],
+                lambda_final: vec![],
+                hamiltonian: h,
+                autonomous,
+            });
+        }
+    }
     if json {
         println!("{}", serde_json::to_string(&r)?);
     } else {
