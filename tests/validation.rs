@@ -148,11 +148,11 @@ fn cart_pole_reaches_one_of_its_two_local_minima() {
 }
 
 #[test]
-#[ignore = "12 s in release, minutes in a debug build: cargo test --release --test validation -- --ignored"]
 fn orbit_raising_maximum_radius() {
-    // r(tf) = 1.5252777 (validation.md, reproduced with two LGR meshes to 1e-8);
-    // smooth, but 40 points on one interval leave about 5e-5
-    check("orbit_raising", 1.525_277_7, 1e-4);
+    // r(tf) = 1.5252777 (validation.md, reproduced with two LGR meshes to
+    // 1e-8; 8 digits given); smooth, refined from four intervals: within the
+    // reference's own rounding, 1e-7
+    check("orbit_raising", 1.525_277_7, 1e-7);
 }
 
 #[test]
