@@ -202,3 +202,27 @@ fn verification_of_the_brachistochrone_matches_the_closed_form() {
     assert!(err.contains("does not match the model"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue #4: the AUV at 50 nodes from the clamped-cubic guess is solved to
+/// the KKT tolerance by both QP backends. The local optimum depends on the
+/// path the iterates take; an independent interior-point solver finds
+/// 54.26-54.40 s on this transcription, so tf must land in [54.0, 54.5].
+/// About 45 s in release:
+/// `cargo test --release --features osqp --test solve -- --ignored`.
+#[cfg(feature = "osqp")]
+#[test]
+#[ignore]
+fn auv_spline_guess_solves_with_both_backends() {
+    for qp in ["clarabel", "osqp"] {
+        let j = solve_json(&[
+            "models/auv.ocp",
+            "--guess",
+            "spline",
+            "--solver",
+            &format!("qp={qp}"),
+        ]);
+        assert_eq!(j["status"], "Solved", "{qp}: {j}");
+        let tf = j["statics"]["tf"].as_f64().unwrap();
+        assert!((54.0..=54.5).contains(&tf), "{qp}: tf = {tf}");
+    }
+}

@@ -24,8 +24,8 @@ impl Default for OsqpQp {
         OsqpQp {
             settings: Settings::default()
                 .verbose(false)
-                .eps_abs(1e-7)
-                .eps_rel(1e-7)
+                .eps_abs(1e-5)
+                .eps_rel(1e-5)
                 .eps_prim_inf(1e-8)
                 .eps_dual_inf(1e-8)
                 .max_iter(10_000)
