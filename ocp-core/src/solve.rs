@@ -121,11 +121,13 @@ pub enum MeshOutcome {
     Fixed,
     /// Error and margin tolerances met.
     Converged,
-    /// `max_mesh_iter` refinements made without meeting them.
+    /// `max_mesh_iter` refinements made (or the time limit reached) without
+    /// meeting them.
     MaxMeshIterations,
     /// The next mesh would have more than `max_total_points` points.
     TooManyPoints,
-    /// The SQP failed on a mesh; the run stopped there.
+    /// The SQP failed on a mesh; the run stopped there, with the previous
+    /// mesh's solution (if any) as the answer.
     SolveFailed,
 }
 
@@ -184,6 +186,7 @@ pub fn solve_refined(
         });
     };
     let mut opts = options.clone();
+    let mut last_good: Option<OcpSolution> = None;
     loop {
         let check = check_mesh(model, &sol.trajectory, 100);
         let e = entry(&sol, &check);
@@ -203,6 +206,8 @@ pub fn solve_refined(
         }
         history.push(e);
         if !sol.status.is_success() {
+            // the previous mesh's solution is the answer, if there is one
+            let sol = last_good.take().unwrap_or(sol);
             return Ok(done(sol, history, MeshOutcome::SolveFailed));
         }
         let next = match sol.mesh.refine(
@@ -223,14 +228,21 @@ pub fn solve_refined(
             return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
         }
         opts.mesh = next;
+        // time_limit bounds the whole run, not each mesh
+        let left = options.sqp.time_limit - started.elapsed().as_secs_f64();
+        if left <= 0.0 {
+            return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
+        }
+        opts.sqp.time_limit = left;
         // a solution whose ODE error is of the order of the states themselves
         // is no better a start than the original guess
-        sol = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
+        let next_sol = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
             let warm = trajectory_guess(sol.trajectory.clone());
             solve(model, &warm, &opts, qp)?
         } else {
             solve(model, guess, &opts, qp)?
         };
+        last_good = Some(std::mem::replace(&mut sol, next_sol));
     }
 }
 

@@ -519,7 +519,7 @@ fn print_summary(
         MeshOutcome::Fixed => String::new(),
         MeshOutcome::Converged => format!(", refined {} time(s), converged", run.history.len() - 1),
         MeshOutcome::MaxMeshIterations => format!(
-            ", refined {} time(s), stopped at max_mesh_iter before the tolerance",
+            ", refined {} time(s), stopped at max_mesh_iter or the time limit before the tolerance",
             run.history.len() - 1
         ),
         MeshOutcome::TooManyPoints => format!(
@@ -527,8 +527,9 @@ fn print_summary(
             run.history.len() - 1
         ),
         MeshOutcome::SolveFailed => format!(
-            ", refined {} time(s), stopped: the solve on the last mesh failed",
-            run.history.len() - 1
+            ", refined {} time(s), stopped: the solve on a finer mesh failed ({}), this is the last mesh solved",
+            run.history.len() - 1,
+            run.history.last().map(|h| h.status.to_string()).unwrap_or_default()
         ),
     };
     println!(
