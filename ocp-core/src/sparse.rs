@@ -56,6 +56,18 @@ impl Csc {
             y[c] += s;
         }
     }
+    /// `y += A x` for a matrix holding the upper triangle of a symmetric one.
+    pub fn sym_upper_mul_add(&self, x: &[f64], y: &mut [f64]) {
+        for c in 0..self.ncols {
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                let (r, v) = (self.rowval[k], self.nzval[k]);
+                y[r] += v * x[c];
+                if r != c {
+                    y[c] += v * x[r];
+                }
+            }
+        }
+    }
     /// `x' A x` for a matrix holding the upper triangle of a symmetric one.
     pub fn sym_upper_quad(&self, x: &[f64]) -> f64 {
         let mut s = 0.0;

@@ -114,7 +114,7 @@ pub fn newton_step(
     let nf = free.len();
     // W d_bound and J d_bound
     let mut wd = vec![0.0; n];
-    sym_upper_mul_add(w_upper, &d, &mut wd);
+    w_upper.sym_upper_mul_add(&d, &mut wd);
     let mut jd = vec![0.0; m];
     jac.mul_add(&d, &mut jd);
     // active rows with at least one free column (a row on fixed variables
@@ -154,7 +154,7 @@ pub fn newton_step(
         rhs.push(target - c[i] - jd[i]);
     }
     let jf = jac.select_columns(&free);
-    let sol = solve_kkt(h, &jf, &rows, &[], 1e-14, &rhs).ok_or(false)?;
+    let sol = solve_kkt(h, &jf, &rows, 1e-14, &rhs).ok_or(false)?;
     for (k, &j) in free.iter().enumerate() {
         d[j] = sol[k];
     }
@@ -171,7 +171,7 @@ pub fn newton_step(
     }
     // bound multipliers from stationarity: z = -(g + W d + J' lambda)
     let mut r = g.to_vec();
-    sym_upper_mul_add(w_upper, &d, &mut r);
+    w_upper.sym_upper_mul_add(&d, &mut r);
     jac.tr_mul_add(&lambda, &mut r);
     for j in 0..n {
         if matches!(active.vars[j], 1 | -1) && wrong_sign(active.vars[j], -r[j], scale) {
@@ -213,19 +213,6 @@ pub fn newton_step(
     Ok((d, lambda))
 }
 
-/// `y += W x` for a symmetric `W` stored as its upper triangle.
-fn sym_upper_mul_add(w: &Csc, x: &[f64], y: &mut [f64]) {
-    for col in 0..w.ncols {
-        for p in w.colptr[col]..w.colptr[col + 1] {
-            let (r, v) = (w.rowval[p], w.nzval[p]);
-            y[r] += v * x[col];
-            if r != col {
-                y[col] += v * x[r];
-            }
-        }
-    }
-}
-
 /// Least-squares multipliers of the equality rows at the start:
 /// `min ||g + J_E' lambda||`, from `[I J_E'; J_E 0] [w; lambda] = [-g; 0]`.
 /// Without them the first QP sees no curvature from constraints that carry
@@ -247,7 +234,7 @@ pub fn least_squares_multipliers(
     let identity = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
     let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
     rhs.resize(n + rows.len(), 0.0);
-    let Some(sol) = solve_kkt(identity, jac, &rows, &[], 1e-12, &rhs) else {
+    let Some(sol) = solve_kkt(identity, jac, &rows, 1e-12, &rhs) else {
         return lambda;
     };
     let est = &sol[n..];
@@ -271,9 +258,9 @@ fn wrong_sign(side: i8, v: f64, scale: f64) -> bool {
 /// Largest KKT system handed to the sparse LU.
 const LU_MAX_DIM: usize = 1500;
 
-/// Solves `[H A'; A -eps I] [d; y] = rhs` with sparse LU, where `h` holds
-/// the triplets of `H` (both triangles, over the `n` unknowns) and `A`
-/// stacks the Jacobian rows `rows` and unit rows for the variables `vars`.
+/// Solves `[H A'; A -eps I] [d; y] = rhs`, where `h` holds the triplets of
+/// `H` (both triangles, over the `n` unknowns) and `A` stacks the Jacobian
+/// rows `rows`: by [`solve_ldl`], else (up to [`LU_MAX_DIM`]) by sparse LU.
 /// The tiny `eps` keeps the LU away from exact zeros on the diagonal without
 /// changing the answer measurably. None when the matrix is singular or the
 /// answer not finite.
@@ -281,12 +268,11 @@ fn solve_kkt(
     mut h: Vec<Triplet<usize, usize, f64>>,
     jac: &Csc,
     rows: &[usize],
-    vars: &[usize],
     eps: f64,
     rhs: &[f64],
 ) -> Option<Vec<f64>> {
     let n = jac.ncols;
-    let na = rows.len() + vars.len();
+    let na = rows.len();
     let dim = n + na;
     let mut slot = vec![usize::MAX; jac.nrows];
     for (k, &i) in rows.iter().enumerate() {
@@ -300,10 +286,6 @@ fn solve_kkt(
                 h.push(Triplet::new(col, slot[r], jac.nzval[p]));
             }
         }
-    }
-    for (k, &j) in vars.iter().enumerate() {
-        h.push(Triplet::new(n + rows.len() + k, j, 1.0));
-        h.push(Triplet::new(j, n + rows.len() + k, 1.0));
     }
     for k in 0..na {
         h.push(Triplet::new(n + k, n + k, -eps));
@@ -331,10 +313,10 @@ fn solve_kkt(
 /// AMD ordering and no pivoting) of the matrix with `+-1e-7` added to the
 /// diagonal, then iterative refinement against the exact matrix. When the
 /// refinement does not converge (a nearly singular matrix) the regularized
-/// solution is returned if it solves the regularized system accurately. A symmetric ordering keeps the fill of the banded
-/// multi-interval KKT systems small, where an unsymmetric LU's column
-/// ordering did not. None when the refined residual is not small: the
-/// caller then uses the LU.
+/// solution is returned if it solves the regularized system accurately. A
+/// symmetric ordering keeps the fill of the banded multi-interval KKT
+/// systems small, where an unsymmetric LU's column ordering did not. None
+/// otherwise: the caller then uses the LU.
 fn solve_ldl(
     h: &[Triplet<usize, usize, f64>],
     dim: usize,
@@ -379,8 +361,15 @@ fn solve_ldl(
         let p = colptr[j + 1] - 1; // the diagonal is last in its column
         reg[p] += if j < n { DELTA } else { -DELTA };
     }
-    let k = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), nzval);
-    let kr = CscMatrix::new(dim, dim, colptr, rowval, reg.clone());
+    // the exact matrix, for the residuals
+    let k = Csc {
+        nrows: dim,
+        ncols: dim,
+        colptr: colptr.clone(),
+        rowval: rowval.clone(),
+        nzval,
+    };
+    let kr = CscMatrix::new(dim, dim, colptr, rowval, reg);
     let settings = QDLDLSettingsBuilder::default()
         .regularize_enable(false)
         .build()
@@ -388,22 +377,11 @@ fn solve_ldl(
     // a zero pivot: the active set is degenerate (more active constraints
     // than unknowns, or dependent ones); the LU copes better
     let mut f = QDLDLFactorisation::new(&kr, Some(settings)).ok()?;
-    // y = K x with K symmetric, stored as its upper triangle (values
-    // `vals`: the exact or the regularized matrix)
-    let mul_with = |vals: &[f64], x: &[f64]| {
+    let mul = |x: &[f64]| {
         let mut y = vec![0.0; dim];
-        for c in 0..dim {
-            for p in k.colptr[c]..k.colptr[c + 1] {
-                let (r, v) = (k.rowval[p], vals[p]);
-                y[r] += v * x[c];
-                if r != c {
-                    y[c] += v * x[r];
-                }
-            }
-        }
+        k.sym_upper_mul_add(x, &mut y);
         y
     };
-    let mul = |x: &[f64]| mul_with(&k.nzval, x);
     let mut x = rhs.to_vec();
     f.solve(&mut x);
     // (f64::max ignores NaN, so the residual norms below cannot see it)
@@ -440,7 +418,10 @@ fn solve_ldl(
     // dependent active constraints): the regularized (proximal) step, if
     // the factorization solved its own system accurately (no pivoting can
     // be unstable; then the LU)
-    let kx = mul_with(&reg, &first);
+    let mut kx = mul(&first);
+    for j in 0..dim {
+        kx[j] += if j < n { DELTA } else { -DELTA } * first[j];
+    }
     let rr = rhs
         .iter()
         .zip(&kx)
