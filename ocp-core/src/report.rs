@@ -4,7 +4,7 @@
 //! written to a temporary name and renamed, so an interrupted run never
 //! leaves half a file.
 
-use crate::problem::OcpModel;
+use crate::problem::{OcpModel, VariableInfo};
 use crate::solve::OcpSolution;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
@@ -41,6 +41,28 @@ pub fn dense(sol: &OcpSolution, samples: usize) -> Dense {
     Dense { t, x, u }
 }
 
+/// `{name: [row[k] for each row]}` for the variables `vars` (column `k` of
+/// `rows` belongs to `vars[k]`).
+fn columns(vars: &[VariableInfo], rows: &[Vec<f64>]) -> Map<String, Value> {
+    vars.iter()
+        .enumerate()
+        .map(|(k, v)| {
+            (
+                v.name.clone(),
+                json!(rows.iter().map(|r| r[k]).collect::<Vec<_>>()),
+            )
+        })
+        .collect()
+}
+
+/// `{name: value}` for the variables `vars`.
+fn named(vars: &[VariableInfo], values: &[f64]) -> Map<String, Value> {
+    vars.iter()
+        .zip(values)
+        .map(|(v, x)| (v.name.clone(), json!(x)))
+        .collect()
+}
+
 /// `solution.json`: values at the nodes and on a dense grid.
 pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Value {
     let info = model.info();
@@ -72,46 +94,12 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
             .collect();
         node_controls.insert(v.name.clone(), json!(vals));
     }
-    let mut ds = Map::new();
-    for (c, v) in info.states.iter().enumerate() {
-        ds.insert(
-            v.name.clone(),
-            json!(d.x.iter().map(|x| x[c]).collect::<Vec<_>>()),
-        );
-    }
-    let mut dc = Map::new();
-    for (c, v) in info.controls.iter().enumerate() {
-        dc.insert(
-            v.name.clone(),
-            json!(d.u.iter().map(|u| u[c]).collect::<Vec<_>>()),
-        );
-    }
-    let statics: Map<String, Value> = info
-        .statics
-        .iter()
-        .zip(&sol.statics)
-        .map(|(v, x)| (v.name.clone(), json!(x)))
-        .collect();
+    let ds = columns(&info.states, &d.x);
+    let dc = columns(&info.controls, &d.u);
+    let statics = named(&info.statics, &sol.statics);
     let costates = sol.costates.as_ref().map(|c| {
-        let by_state = |v: &[Vec<f64>]| -> Map<String, Value> {
-            info.states
-                .iter()
-                .enumerate()
-                .map(|(k, s)| {
-                    (
-                        s.name.clone(),
-                        json!(v.iter().map(|l| l[k]).collect::<Vec<_>>()),
-                    )
-                })
-                .collect()
-        };
-        let finals: Map<String, Value> = info
-            .states
-            .iter()
-            .zip(&c.lambda_final)
-            .map(|(s, l)| (s.name.clone(), json!(l)))
-            .collect();
-        json!({"t": c.t, "lambda": by_state(&c.lambda), "lambda_final": finals,
+        json!({"t": c.t, "lambda": columns(&info.states, &c.lambda),
+               "lambda_final": named(&info.states, &c.lambda_final),
                "hamiltonian": c.hamiltonian, "autonomous": c.autonomous})
     });
     json!({

@@ -62,10 +62,9 @@ pub struct HamiltonianCheck {
 impl VerificationReport {
     /// Adds the Hamiltonian check from costate estimates.
     pub fn attach_costates(&mut self, c: &crate::transcription::Costates) {
-        let n = c.hamiltonian.len().max(1) as f64;
         self.hamiltonian = Some(HamiltonianCheck {
             autonomous: c.autonomous,
-            mean: c.hamiltonian.iter().sum::<f64>() / n,
+            mean: c.hamiltonian_mean(),
             variation: c.hamiltonian_variation(),
         });
     }

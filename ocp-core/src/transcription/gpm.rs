@@ -1114,6 +1114,11 @@ pub struct Costates {
 }
 
 impl Costates {
+    /// The mean of the Hamiltonian over the LG points (0 without any).
+    pub fn hamiltonian_mean(&self) -> f64 {
+        self.hamiltonian.iter().sum::<f64>() / self.hamiltonian.len().max(1) as f64
+    }
+
     /// `(max H - min H) / max(1, |mean H|)`: about 0 for an autonomous optimum.
     pub fn hamiltonian_variation(&self) -> f64 {
         let h = &self.hamiltonian;
@@ -1125,8 +1130,7 @@ impl Costates {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
             });
-        let mean = h.iter().sum::<f64>() / h.len() as f64;
-        (hi - lo) / mean.abs().max(1.0)
+        (hi - lo) / self.hamiltonian_mean().abs().max(1.0)
     }
 }
 
