@@ -6,10 +6,55 @@ use ::clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus,
 
 /// Clarabel with tight tolerances; its conic form is built from [`QpData`]
 /// (equalities as a zero cone, every finite inequality side as a
-/// nonnegative slack).
-#[derive(Clone, Debug)]
+/// nonnegative slack). The solver of the last sparsity pattern is kept and
+/// its data updated in place, so its KKT system's ordering and symbolic
+/// factorization are computed once per pattern (the SQP's QPs share one;
+/// its elastic QPs another). The scaling (equilibration) found for the
+/// first QP of a pattern is kept for the next ones.
 pub struct ClarabelQp {
     pub settings: DefaultSettings<f64>,
+    cache: Vec<Cached>,
+}
+
+/// Patterns kept: the SQP's QP (which its second-order correction shares)
+/// and its elastic QP.
+const CACHE: usize = 2;
+
+/// A solver set up for one pattern: the key and the solver.
+struct Cached {
+    key: Key,
+    solver: DefaultSolver<f64>,
+}
+
+/// What must match for a solver to be reused: the patterns of `P` and of
+/// the conic `A`, and the cones.
+#[derive(PartialEq)]
+struct Key {
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    n_eq: usize,
+    rows: usize,
+}
+
+impl Clone for ClarabelQp {
+    /// The same settings, nothing cached.
+    fn clone(&self) -> Self {
+        ClarabelQp {
+            settings: self.settings.clone(),
+            cache: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Debug for ClarabelQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClarabelQp")
+            .field("settings", &self.settings)
+            .field("cached", &self.cache.len())
+            .finish()
+    }
 }
 
 impl Default for ClarabelQp {
@@ -23,7 +68,10 @@ impl Default for ClarabelQp {
             presolve_enable: false,
             ..DefaultSettings::default()
         };
-        ClarabelQp { settings }
+        ClarabelQp {
+            settings,
+            cache: Vec::new(),
+        }
     }
 }
 
@@ -123,17 +171,50 @@ impl QpSolver for ClarabelQp {
             qp.p.rowval.clone(),
             qp.p.nzval.clone(),
         );
-        let mut cones = Vec::new();
-        if n_eq > 0 {
-            cones.push(SupportedConeT::ZeroConeT(n_eq));
-        }
-        if sides.len() > n_eq {
-            cones.push(SupportedConeT::NonnegativeConeT(sides.len() - n_eq));
-        }
-        let mut solver = match DefaultSolver::new(&p, qp.q, &a, &b, &cones, self.settings.clone()) {
-            Ok(s) => s,
-            Err(_) => return QpSolution::failed(n, m, QpStatus::Failed),
+        let key = Key {
+            p_colptr: p.colptr.clone(),
+            p_rowval: p.rowval.clone(),
+            a_colptr: a.colptr.clone(),
+            a_rowval: a.rowval.clone(),
+            n_eq,
+            rows: sides.len(),
         };
+        // the cached solver with this pattern's data updated, or a new one
+        let q = qp.q.to_vec();
+        let mut slot = self.cache.iter().position(|c| c.key == key);
+        if let Some(k) = slot {
+            if self.cache[k]
+                .solver
+                .update_data(&p.nzval, &q, &a.nzval, &b)
+                .is_err()
+            {
+                self.cache.remove(k);
+                slot = None;
+            }
+        }
+        if slot.is_none() {
+            let mut cones = Vec::new();
+            if n_eq > 0 {
+                cones.push(SupportedConeT::ZeroConeT(n_eq));
+            }
+            if sides.len() > n_eq {
+                cones.push(SupportedConeT::NonnegativeConeT(sides.len() - n_eq));
+            }
+            match DefaultSolver::new(&p, qp.q, &a, &b, &cones, self.settings.clone()) {
+                Ok(solver) => {
+                    if self.cache.len() >= CACHE {
+                        self.cache.remove(0);
+                    }
+                    self.cache.push(Cached { key, solver });
+                    slot = Some(self.cache.len() - 1);
+                }
+                Err(_) => return QpSolution::failed(n, m, QpStatus::Failed),
+            }
+        }
+        let Some(k) = slot else {
+            return QpSolution::failed(n, m, QpStatus::Failed);
+        };
+        let solver = &mut self.cache[k].solver;
         solver.solve();
         let sol = &solver.solution;
         let status = match sol.status {
