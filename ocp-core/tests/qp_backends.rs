@@ -156,3 +156,38 @@ fn backends_agree_on_random_qps() {
         }
     }
 }
+
+#[test]
+fn one_solver_reused_on_qps_of_one_pattern() {
+    // min (d1-c1)^2 + w (d2-c2)^2  s.t. d1 + d2 = s, -10 <= d <= 10: the
+    // same pattern with new values each time (as the SQP's QPs are), solved
+    // by one backend instance. On d1 + d2 = s: d1 = (w (s - c2) + c1)/(1 + w).
+    for name in backends() {
+        let mut qp = backend(name).unwrap();
+        for &(w, c1, c2, s) in &[
+            (1.0, 1.0, 2.0, 1.0),
+            (4.0, -3.0, 0.5, 2.0),
+            (0.25, 5.0, -1.0, -3.0),
+        ] {
+            let p = dense_to_csc(2, 2, &[2.0, 0.0, 0.0, 2.0 * w], true);
+            let a = dense_to_csc(1, 2, &[1.0, 1.0], false);
+            let r = qp.solve(&QpData {
+                p: &p,
+                q: &[-2.0 * c1, -2.0 * w * c2],
+                a: &a,
+                l: &[s],
+                u: &[s],
+                lb: &[-10.0, -10.0],
+                ub: &[10.0, 10.0],
+            });
+            let d1 = (w * (s - c2) + c1) / (1.0 + w);
+            assert_eq!(r.status, QpStatus::Solved, "{name}");
+            assert!(
+                (r.d[0] - d1).abs() < 1e-6 && (r.d[1] - (s - d1)).abs() < 1e-6,
+                "{name} w={w}: {:?}, want ({d1}, {})",
+                r.d,
+                s - d1
+            );
+        }
+    }
+}
