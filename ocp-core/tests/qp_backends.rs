@@ -191,3 +191,84 @@ fn one_solver_reused_on_qps_of_one_pattern() {
         }
     }
 }
+
+#[test]
+fn interior_point_method_alone_solves_known_qps() {
+    use ocp_core::qp::IpmQp;
+    // the QP of known_solution_...: d = (0, 1), y = (2, 0)
+    let p = dense_to_csc(2, 2, &[2.0, 0.0, 0.0, 2.0], true);
+    let a = dense_to_csc(2, 2, &[1.0, 1.0, 1.0, -1.0], false);
+    let mut ipm = IpmQp::default();
+    let s = ipm.solve_own(&QpData {
+        p: &p,
+        q: &[-2.0, -4.0],
+        a: &a,
+        l: &[1.0, f64::NEG_INFINITY],
+        u: &[1.0, 0.5],
+        lb: &[-10.0, -10.0],
+        ub: &[10.0, 10.0],
+    });
+    assert_eq!(s.status, QpStatus::Solved);
+    assert!(
+        s.d[0].abs() < 1e-7 && (s.d[1] - 1.0).abs() < 1e-7,
+        "{:?}",
+        s.d
+    );
+    assert!(
+        (s.y[0] - 2.0).abs() < 1e-6 && s.y[1].abs() < 1e-6,
+        "{:?}",
+        s.y
+    );
+    // an LP-like QP with an active row and an active bound, and a fixed
+    // variable: min -d1 - 2 d2 + 1e-8 |d|^2/2  s.t. d1 + d2 <= 3,
+    // 0 <= d1 <= 10, 0 <= d2 <= 2, d3 = 0.5 (lb = ub): d = (1, 2, 0.5);
+    // P d + q + A'y + z = 0 gives y = 1 (upper side), z2 = 1, z1 = 0
+    let p = dense_to_csc(
+        3,
+        3,
+        &[1e-8, 0.0, 0.0, 0.0, 1e-8, 0.0, 0.0, 0.0, 1e-8],
+        true,
+    );
+    let a = dense_to_csc(1, 3, &[1.0, 1.0, 0.0], false);
+    let s = ipm.solve_own(&QpData {
+        p: &p,
+        q: &[-1.0, -2.0, 0.0],
+        a: &a,
+        l: &[f64::NEG_INFINITY],
+        u: &[3.0],
+        lb: &[0.0, 0.0, 0.5],
+        ub: &[10.0, 2.0, 0.5],
+    });
+    assert!(s.status.usable(), "{:?}", s.status);
+    let want = [1.0, 2.0, 0.5];
+    for j in 0..3 {
+        assert!((s.d[j] - want[j]).abs() < 1e-6, "{:?}", s.d);
+    }
+    assert!((s.y[0] - 1.0).abs() < 1e-5, "{:?}", s.y);
+    assert!(
+        (s.z[1] - 1.0).abs() < 1e-5 && s.z[0].abs() < 1e-5,
+        "{:?}",
+        s.z
+    );
+}
+
+#[test]
+fn interior_point_method_leaves_an_infeasible_qp_to_its_fallback() {
+    use ocp_core::qp::{IpmQp, QpSolver};
+    // d1 + d2 = 5 with both in [0, 1]: no point; the method alone does not
+    // claim a solution, and with its fallback the answer is Infeasible
+    let p = dense_to_csc(2, 2, &[1.0, 0.0, 0.0, 1.0], true);
+    let a = dense_to_csc(1, 2, &[1.0, 1.0], false);
+    let qp = QpData {
+        p: &p,
+        q: &[0.0, 0.0],
+        a: &a,
+        l: &[5.0],
+        u: &[5.0],
+        lb: &[0.0, 0.0],
+        ub: &[1.0, 1.0],
+    };
+    let mut ipm = IpmQp::default();
+    assert!(!ipm.solve_own(&qp).status.usable());
+    assert_eq!(ipm.solve(&qp).status, QpStatus::Infeasible);
+}

@@ -233,7 +233,7 @@ pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
     ("scaling", OptKind::Choice(&["bounds", "none"])),
     ("print_level", OptKind::Int(0)),
     ("output", OptKind::Text),
-    ("qp", OptKind::Choice(&["clarabel", "osqp"])),
+    ("qp", OptKind::Choice(&["ipm", "clarabel", "osqp"])),
     ("time_limit", OptKind::Positive),
     ("mesh", OptKind::Choice(&["none", "hp"])),
     ("mesh_tol", OptKind::Positive),

@@ -51,7 +51,7 @@ pub fn options(
             ..SqpSettings::default()
         },
         scaling: true,
-        qp: "clarabel".into(),
+        qp: "ipm".into(),
         refine: None,
     };
     let mut refine = RefineSettings::default();

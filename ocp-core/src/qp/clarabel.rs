@@ -179,15 +179,19 @@ impl QpSolver for ClarabelQp {
             n_eq,
             rows: sides.len(),
         };
-        // the cached solver with this pattern's data updated, or a new one
+        // the cached solver with this pattern's data updated, or a new one.
+        // A reused solver keeps the scaling of the QP it was set up for;
+        // when that does not serve the new QP (anything but Solved), the
+        // QP is solved again by a solver set up for it.
         let q = qp.q.to_vec();
         let mut slot = self.cache.iter().position(|c| c.key == key);
         if let Some(k) = slot {
-            if self.cache[k]
-                .solver
-                .update_data(&p.nzval, &q, &a.nzval, &b)
-                .is_err()
-            {
+            let c = &mut self.cache[k].solver;
+            let ok = c.update_data(&p.nzval, &q, &a.nzval, &b).is_ok() && {
+                c.solve();
+                c.solution.status == SolverStatus::Solved
+            };
+            if !ok {
                 self.cache.remove(k);
                 slot = None;
             }
@@ -201,7 +205,8 @@ impl QpSolver for ClarabelQp {
                 cones.push(SupportedConeT::NonnegativeConeT(sides.len() - n_eq));
             }
             match DefaultSolver::new(&p, qp.q, &a, &b, &cones, self.settings.clone()) {
-                Ok(solver) => {
+                Ok(mut solver) => {
+                    solver.solve();
                     if self.cache.len() >= CACHE {
                         self.cache.remove(0);
                     }
@@ -214,8 +219,7 @@ impl QpSolver for ClarabelQp {
         let Some(k) = slot else {
             return QpSolution::failed(n, m, QpStatus::Failed);
         };
-        let solver = &mut self.cache[k].solver;
-        solver.solve();
+        let solver = &self.cache[k].solver;
         let sol = &solver.solution;
         let status = match sol.status {
             SolverStatus::Solved => QpStatus::Solved,

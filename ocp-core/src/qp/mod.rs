@@ -1,4 +1,5 @@
-//! Convex quadratic programs and the [`QpSolver`] trait with its backends:
+//! Convex quadratic programs and the [`QpSolver`] trait with its backends
+//! ([`IpmQp`], the default; [`ClarabelQp`]; `OsqpQp` with the feature):
 //!
 //! ```text
 //! min 1/2 d'Pd + q'd   s.t.   l <= A d <= u,   lb <= d <= ub
@@ -11,10 +12,12 @@
 //! when the upper side is active and `< 0` when the lower side is.
 
 mod clarabel;
+mod ipm;
 #[cfg(feature = "osqp")]
 mod osqp;
 
 pub use self::clarabel::ClarabelQp;
+pub use self::ipm::IpmQp;
 #[cfg(feature = "osqp")]
 pub use self::osqp::OsqpQp;
 
@@ -109,10 +112,13 @@ pub trait QpSolver {
     fn solve(&mut self, qp: &QpData) -> QpSolution;
 }
 
-/// The available backends by name: `clarabel` always, `osqp` with the feature.
+/// The available backends by name: `ipm` (the default: our interior-point
+/// method, Clarabel deciding the QPs it does not settle) and `clarabel`
+/// always, `osqp` with the feature.
 pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
     match name {
         "clarabel" => Some(Box::new(ClarabelQp::default())),
+        "ipm" => Some(Box::new(IpmQp::default())),
         #[cfg(feature = "osqp")]
         "osqp" => Some(Box::new(OsqpQp::default())),
         _ => None,
@@ -121,7 +127,7 @@ pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
 
 /// Names of the backends compiled in.
 pub fn backends() -> Vec<&'static str> {
-    let mut v = vec!["clarabel"];
+    let mut v = vec!["ipm", "clarabel"];
     if cfg!(feature = "osqp") {
         v.push("osqp");
     }

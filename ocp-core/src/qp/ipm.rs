@@ -1,0 +1,910 @@
+//! The default QP backend: a primal-dual interior-point method (Mehrotra's
+//! predictor-corrector) built for the SQP's QPs.
+//!
+//! Every inequality side (`a_i'd >= l_i`, `a_i'd <= u_i`, `d_j >= lb_j`,
+//! `d_j <= ub_j`) gets a slack `s > 0` and a multiplier `z > 0`; the Newton
+//! system of each iteration is the quasidefinite matrix
+//!
+//! ```text
+//! [ P + D_b    A'      ]      D_b: bound sides' z/s (diagonal)
+//! [ A        -W^-1, -eps ]    W:  rows' z/s; -eps on equality rows
+//! ```
+//!
+//! of fixed sparsity: its symbolic analysis (AMD ordering, supernodes) is
+//! done once per sparsity pattern and kept between calls, and each
+//! iteration refactorizes it numerically (faer's supernodal LDL', which
+//! runs dense kernels on the dense blocks a single-interval Gauss
+//! transcription makes) and solves twice with iterative refinement.
+//! Variables with `lb = ub` become equality rows; the QP is equilibrated
+//! (Ruiz) before it is solved. When the iterations stall (the conditioning
+//! of the late iterates limits the accuracy of the directions) the best
+//! iterate is returned, as `Inaccurate` if it is close to the tolerances.
+//! A QP it does not solve (stalled far from a solution, infeasible, or a
+//! failed factorization) goes to Clarabel, which decides it; so the SQP
+//! sees Clarabel's verdict on the QPs this method cannot settle, and this
+//! method's (cheaper) answer on the others.
+
+use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStatus};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// The interior-point QP solver with its cached symbolic factorizations.
+pub struct IpmQp {
+    /// Relative tolerance on the residuals and the complementarity.
+    pub tol: f64,
+    pub max_iter: usize,
+    cache: Vec<Pattern>,
+    /// Solves the QPs this method does not.
+    pub fallback: ClarabelQp,
+}
+
+impl Default for IpmQp {
+    fn default() -> Self {
+        IpmQp {
+            tol: 1e-9,
+            max_iter: 100,
+            cache: Vec::new(),
+            fallback: ClarabelQp::default(),
+        }
+    }
+}
+
+impl Clone for IpmQp {
+    /// A copy with the same settings and an empty cache.
+    fn clone(&self) -> Self {
+        IpmQp {
+            tol: self.tol,
+            max_iter: self.max_iter,
+            cache: Vec::new(),
+            fallback: self.fallback.clone(),
+        }
+    }
+}
+
+impl std::fmt::Debug for IpmQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IpmQp")
+            .field("tol", &self.tol)
+            .field("max_iter", &self.max_iter)
+            .field("cached_patterns", &self.cache.len())
+            .finish()
+    }
+}
+
+/// How many sparsity patterns are kept (the SQP uses two: its QP, which
+/// the second-order correction shares, and the elastic QP).
+const CACHE: usize = 3;
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Kind {
+    /// No finite side: the row is left out.
+    Free,
+    Eq,
+    Ineq,
+}
+
+/// The matrix `K` for one sparsity pattern, its symbolic factorization and
+/// workspace.
+struct Pattern {
+    // the key
+    n: usize,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    kinds: Vec<Kind>,
+    fixed: Vec<usize>,
+    // K's upper triangle: the variables, then the kept rows of A, then
+    // one row per fixed variable
+    dim: usize,
+    krow: Vec<usize>,
+    k_colptr: Vec<usize>,
+    k_rowval: Vec<usize>,
+    p_map: Vec<usize>,
+    a_map: Vec<usize>,
+    fixed_map: Vec<usize>,
+    diag: Vec<usize>,
+    signs: Vec<i8>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+}
+
+const NONE: usize = usize::MAX;
+
+impl Pattern {
+    fn matches(&self, qp: &QpData, kinds: &[Kind], fixed: &[usize]) -> bool {
+        self.n == qp.n()
+            && self.kinds == kinds
+            && self.fixed == fixed
+            && self.p_colptr == qp.p.colptr
+            && self.p_rowval == qp.p.rowval
+            && self.a_colptr == qp.a.colptr
+            && self.a_rowval == qp.a.rowval
+    }
+
+    fn new(qp: &QpData, kinds: &[Kind], fixed: &[usize]) -> Option<Pattern> {
+        let (n, m) = (qp.n(), qp.m());
+        let mut krow = vec![NONE; m];
+        let mut dim = n;
+        for i in 0..m {
+            if kinds[i] != Kind::Free {
+                krow[i] = dim;
+                dim += 1;
+            }
+        }
+        let first_fixed = dim;
+        dim += fixed.len();
+        #[derive(Clone, Copy)]
+        enum Src {
+            P(usize),
+            A(usize),
+            Fixed(usize),
+            Diag,
+        }
+        let mut cols: Vec<Vec<(usize, Src)>> = vec![Vec::new(); dim];
+        for j in 0..n {
+            for t in qp.p.colptr[j]..qp.p.colptr[j + 1] {
+                let r = qp.p.rowval[t];
+                if r <= j {
+                    cols[j].push((r, Src::P(t)));
+                }
+            }
+            for t in qp.a.colptr[j]..qp.a.colptr[j + 1] {
+                let k = krow[qp.a.rowval[t]];
+                if k != NONE {
+                    cols[k].push((j, Src::A(t)));
+                }
+            }
+        }
+        for (f, &j) in fixed.iter().enumerate() {
+            cols[first_fixed + f].push((j, Src::Fixed(f)));
+        }
+        for (c, col) in cols.iter_mut().enumerate() {
+            col.push((c, Src::Diag));
+        }
+        let mut p_map = vec![NONE; qp.p.nnz()];
+        let mut a_map = vec![NONE; qp.a.nnz()];
+        let mut fixed_map = vec![NONE; fixed.len()];
+        let mut diag = vec![NONE; dim];
+        let mut k_colptr = Vec::with_capacity(dim + 1);
+        let mut k_rowval = Vec::new();
+        k_colptr.push(0);
+        for (c, col) in cols.iter_mut().enumerate() {
+            col.sort_by_key(|e| e.0);
+            for &(r, src) in col.iter() {
+                if k_rowval.len() == k_colptr[c] || *k_rowval.last().unwrap() != r {
+                    k_rowval.push(r);
+                }
+                let pos = k_rowval.len() - 1;
+                match src {
+                    Src::P(t) => p_map[t] = pos,
+                    Src::A(t) => a_map[t] = pos,
+                    Src::Fixed(f) => fixed_map[f] = pos,
+                    Src::Diag => diag[c] = pos,
+                }
+            }
+            k_colptr.push(k_rowval.len());
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(dim, dim, &k_colptr, None, &k_rowval);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .ok()?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        let req = StackReq::or(
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        );
+        let signs = (0..dim).map(|c| if c < n { 1 } else { -1 }).collect();
+        Some(Pattern {
+            n,
+            p_colptr: qp.p.colptr.clone(),
+            p_rowval: qp.p.rowval.clone(),
+            a_colptr: qp.a.colptr.clone(),
+            a_rowval: qp.a.rowval.clone(),
+            kinds: kinds.to_vec(),
+            fixed: fixed.to_vec(),
+            dim,
+            krow,
+            k_colptr,
+            k_rowval,
+            p_map,
+            a_map,
+            fixed_map,
+            diag,
+            signs,
+            symbolic,
+            l_values,
+            mem: MemBuffer::new(req),
+        })
+    }
+
+    /// The values of `K` for the diagonal terms `dx` (variables) and `dr`
+    /// (the kept rows and fixed variables, in K's order from `n`).
+    fn values(&self, qp: &QpData, dx: &[f64], dr: &[f64]) -> Vec<f64> {
+        let mut k = vec![0.0; self.k_rowval.len()];
+        for (t, &pos) in self.p_map.iter().enumerate() {
+            if pos != NONE {
+                k[pos] += qp.p.nzval[t];
+            }
+        }
+        for (t, &pos) in self.a_map.iter().enumerate() {
+            if pos != NONE {
+                k[pos] += qp.a.nzval[t];
+            }
+        }
+        for &pos in &self.fixed_map {
+            k[pos] += 1.0;
+        }
+        for j in 0..self.n {
+            k[self.diag[j]] += dx[j];
+        }
+        for (c, v) in dr.iter().enumerate() {
+            k[self.diag[self.n + c]] += v;
+        }
+        k
+    }
+
+    fn factor(&mut self, k: &[f64]) -> bool {
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.dim,
+            self.dim,
+            &self.k_colptr,
+            None,
+            &self.k_rowval,
+        );
+        let mat = SparseColMatRef::new(sym, k);
+        let reg = LdltRegularization {
+            dynamic_regularization_signs: Some(&self.signs),
+            dynamic_regularization_delta: 1e-7,
+            dynamic_regularization_epsilon: 1e-13,
+        };
+        let res = self
+            .symbolic
+            .factorize_numeric_ldlt(
+                &mut self.l_values,
+                mat,
+                Side::Upper,
+                reg,
+                Par::Seq,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok();
+        res && self.l_values.iter().all(|v| v.is_finite())
+    }
+
+    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        let f = LdltRef::new(&self.symbolic, &self.l_values);
+        let dim = rhs.len();
+        f.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, dim, 1),
+            Par::Seq,
+            MemStack::new(&mut self.mem),
+        );
+    }
+
+    /// `y = K x` for the upper triangle `k`.
+    fn mul(&self, k: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        for c in 0..self.dim {
+            for t in self.k_colptr[c]..self.k_colptr[c + 1] {
+                let r = self.k_rowval[t];
+                y[r] += k[t] * x[c];
+                if r != c {
+                    y[c] += k[t] * x[r];
+                }
+            }
+        }
+        y
+    }
+
+    /// Solves `K x = b` (the factorized matrix is `K` up to the
+    /// regularization of the equality rows) with iterative refinement
+    /// against `k_exact`.
+    fn solve(&mut self, k_exact: &[f64], b: &[f64]) -> Vec<f64> {
+        let mut x = b.to_vec();
+        self.solve_in_place(&mut x);
+        let bn = b.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut last = f64::INFINITY;
+        for _ in 0..10 {
+            let kx = self.mul(k_exact, &x);
+            let mut r: Vec<f64> = b.iter().zip(&kx).map(|(a, c)| a - c).collect();
+            let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            // converged, or no longer improving
+            if rn.is_nan() || rn <= 1e-15 * (1.0 + bn) || rn > 0.5 * last {
+                break;
+            }
+            last = rn;
+            self.solve_in_place(&mut r);
+            x.iter_mut().zip(&r).for_each(|(a, c)| *a += c);
+        }
+        x
+    }
+}
+
+/// A Newton direction: the step, the slacks', the side multipliers' and
+/// the equality multipliers'.
+struct Direction {
+    dd: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    dy: Vec<f64>,
+}
+
+/// One inequality side: `sign * (value - b) >= 0`, of a row (`var` false)
+/// or a variable.
+#[derive(Clone, Copy)]
+struct SideOf {
+    idx: usize,
+    var: bool,
+    sign: f64,
+    b: f64,
+}
+
+fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, x| a.max(x.abs()))
+}
+
+/// Largest step in (0, 1] keeping `x + a dx >= 0`.
+fn max_step(x: &[f64], dx: &[f64]) -> f64 {
+    let mut a: f64 = 1.0;
+    for (xi, di) in x.iter().zip(dx) {
+        if *di < 0.0 {
+            a = a.min(-xi / di);
+        }
+    }
+    a
+}
+
+impl QpSolver for IpmQp {
+    fn name(&self) -> &'static str {
+        "ipm"
+    }
+
+    fn solve(&mut self, qp: &QpData) -> QpSolution {
+        let own = self.solve_own(qp);
+        if own.status.usable() {
+            return own;
+        }
+        let mut other = self.fallback.solve(qp);
+        other.iterations += own.iterations;
+        other
+    }
+}
+
+impl IpmQp {
+    /// This method alone, without the fallback.
+    pub fn solve_own(&mut self, qp: &QpData) -> QpSolution {
+        let (n, m) = (qp.n(), qp.m());
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(qp.q)
+            || !finite(&qp.p.nzval)
+            || !finite(&qp.a.nzval)
+            || !finite(qp.lb)
+            || !finite(qp.ub)
+            || qp.l.iter().chain(qp.u).any(|v| v.is_nan())
+        {
+            return QpSolution::failed(n, m, QpStatus::Failed);
+        }
+        if (0..m).any(|i| qp.l[i] > qp.u[i]) || (0..n).any(|j| qp.lb[j] > qp.ub[j]) {
+            return QpSolution::failed(n, m, QpStatus::Infeasible);
+        }
+        let kinds: Vec<Kind> = (0..m)
+            .map(|i| {
+                if qp.l[i] == qp.u[i] {
+                    Kind::Eq
+                } else if qp.l[i].is_finite() || qp.u[i].is_finite() {
+                    Kind::Ineq
+                } else {
+                    Kind::Free
+                }
+            })
+            .collect();
+        let fixed: Vec<usize> = (0..n).filter(|&j| qp.lb[j] == qp.ub[j]).collect();
+        let slot = match self
+            .cache
+            .iter()
+            .position(|p| p.matches(qp, &kinds, &fixed))
+        {
+            Some(k) => k,
+            None => {
+                let Some(p) = Pattern::new(qp, &kinds, &fixed) else {
+                    return QpSolution::failed(n, m, QpStatus::Failed);
+                };
+                if self.cache.len() >= CACHE {
+                    self.cache.remove(0);
+                }
+                self.cache.push(p);
+                self.cache.len() - 1
+            }
+        };
+        let (tol, max_iter) = (self.tol, self.max_iter);
+        // solve the equilibrated QP, return the original one's solution
+        let sc = Scaling::ruiz(qp);
+        let (p, a) = sc.matrices(qp);
+        let q: Vec<f64> = (0..n).map(|j| sc.c * sc.d[j] * qp.q[j]).collect();
+        let l: Vec<f64> = (0..m).map(|i| sc.e[i] * qp.l[i]).collect();
+        let u: Vec<f64> = (0..m).map(|i| sc.e[i] * qp.u[i]).collect();
+        let lb: Vec<f64> = (0..n).map(|j| qp.lb[j] / sc.d[j]).collect();
+        let ub: Vec<f64> = (0..n).map(|j| qp.ub[j] / sc.d[j]).collect();
+        let scaled = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            l: &l,
+            u: &u,
+            lb: &lb,
+            ub: &ub,
+        };
+        let mut sol = run(&mut self.cache[slot], &scaled, tol, max_iter);
+        for j in 0..n {
+            sol.d[j] *= sc.d[j];
+            sol.z[j] /= sc.c * sc.d[j];
+        }
+        for i in 0..m {
+            sol.y[i] *= sc.e[i] / sc.c;
+        }
+        sol
+    }
+}
+
+/// Ruiz equilibration of `[P A'; A 0]`: `P~ = c D P D`, `q~ = c D q`,
+/// `A~ = E A D`, bounds divided by `D`, rows' sides times `E`.
+struct Scaling {
+    d: Vec<f64>,
+    e: Vec<f64>,
+    c: f64,
+}
+
+impl Scaling {
+    fn ruiz(qp: &QpData) -> Scaling {
+        let (n, m) = (qp.n(), qp.m());
+        let mut d = vec![1.0; n];
+        let mut e = vec![1.0; m];
+        let clamp = |v: f64| {
+            if v > 0.0 {
+                (1.0 / v.sqrt()).clamp(1e-4, 1e4)
+            } else {
+                1.0
+            }
+        };
+        for _ in 0..10 {
+            let mut col = vec![0.0f64; n];
+            let mut row = vec![0.0f64; m];
+            for c in 0..n {
+                for t in qp.p.colptr[c]..qp.p.colptr[c + 1] {
+                    let r = qp.p.rowval[t];
+                    let v = (d[r] * qp.p.nzval[t] * d[c]).abs();
+                    col[c] = col[c].max(v);
+                    col[r] = col[r].max(v);
+                }
+                for t in qp.a.colptr[c]..qp.a.colptr[c + 1] {
+                    let r = qp.a.rowval[t];
+                    let v = (e[r] * qp.a.nzval[t] * d[c]).abs();
+                    col[c] = col[c].max(v);
+                    row[r] = row[r].max(v);
+                }
+            }
+            for j in 0..n {
+                d[j] *= clamp(col[j]);
+            }
+            for i in 0..m {
+                e[i] *= clamp(row[i]);
+            }
+        }
+        // the objective's scale: the mean column size of P~ and the size of q~
+        let mut col = vec![0.0f64; n];
+        for c in 0..n {
+            for t in qp.p.colptr[c]..qp.p.colptr[c + 1] {
+                let r = qp.p.rowval[t];
+                let v = (d[r] * qp.p.nzval[t] * d[c]).abs();
+                col[c] = col[c].max(v);
+                col[r] = col[r].max(v);
+            }
+        }
+        let mean = if n > 0 {
+            col.iter().sum::<f64>() / n as f64
+        } else {
+            0.0
+        };
+        let qn = (0..n).fold(0.0f64, |a, j| a.max((d[j] * qp.q[j]).abs()));
+        let s = mean.max(qn);
+        let c = if s > 0.0 {
+            (1.0 / s).clamp(1e-4, 1e4)
+        } else {
+            1.0
+        };
+        Scaling { d, e, c }
+    }
+
+    fn matrices(&self, qp: &QpData) -> (crate::sparse::Csc, crate::sparse::Csc) {
+        let mut p = qp.p.clone();
+        for c in 0..p.ncols {
+            for t in p.colptr[c]..p.colptr[c + 1] {
+                p.nzval[t] *= self.c * self.d[p.rowval[t]] * self.d[c];
+            }
+        }
+        let mut a = qp.a.clone();
+        for c in 0..a.ncols {
+            for t in a.colptr[c]..a.colptr[c + 1] {
+                a.nzval[t] *= self.e[a.rowval[t]] * self.d[c];
+            }
+        }
+        (p, a)
+    }
+}
+
+/// The interior-point iterations.
+fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution {
+    let (n, m) = (qp.n(), qp.m());
+    let kinds = pat.kinds.clone();
+    let is_fixed = {
+        let mut v = vec![false; n];
+        pat.fixed.iter().for_each(|&j| v[j] = true);
+        v
+    };
+    let mut sides: Vec<SideOf> = Vec::new();
+    for i in 0..m {
+        if kinds[i] == Kind::Ineq {
+            if qp.l[i].is_finite() {
+                sides.push(SideOf {
+                    idx: i,
+                    var: false,
+                    sign: 1.0,
+                    b: qp.l[i],
+                });
+            }
+            if qp.u[i].is_finite() {
+                sides.push(SideOf {
+                    idx: i,
+                    var: false,
+                    sign: -1.0,
+                    b: qp.u[i],
+                });
+            }
+        }
+    }
+    for j in 0..n {
+        if !is_fixed[j] {
+            sides.push(SideOf {
+                idx: j,
+                var: true,
+                sign: 1.0,
+                b: qp.lb[j],
+            });
+            sides.push(SideOf {
+                idx: j,
+                var: true,
+                sign: -1.0,
+                b: qp.ub[j],
+            });
+        }
+    }
+    let ns = sides.len();
+    let neq = pat.dim - n; // kept rows and fixed variables: K's second block
+                           // scales for the stopping tests
+    let qn = norm_inf(qp.q);
+    let bn = sides
+        .iter()
+        .map(|s| s.b.abs())
+        .chain(
+            (0..m)
+                .filter(|&i| kinds[i] == Kind::Eq)
+                .map(|i| qp.l[i].abs()),
+        )
+        .fold(0.0, f64::max);
+
+    // the starting point: d inside the bounds, slacks at least 1
+    let mut d: Vec<f64> = (0..n)
+        .map(|j| {
+            let (a, b) = (qp.lb[j], qp.ub[j]);
+            if a < 0.0 && 0.0 < b {
+                0.0
+            } else {
+                0.5 * (a + b)
+            }
+        })
+        .collect();
+    let value = |d: &[f64]| {
+        let mut v = vec![0.0; m];
+        qp.a.mul_add(d, &mut v);
+        v
+    };
+    let gap_of =
+        |s: &SideOf, d: &[f64], v: &[f64]| s.sign * (if s.var { d[s.idx] } else { v[s.idx] } - s.b);
+    let v0 = value(&d);
+    let mut s: Vec<f64> = sides
+        .iter()
+        .map(|sd| gap_of(sd, &d, &v0).max(1.0))
+        .collect();
+    let mut z: Vec<f64> = vec![1.0; ns];
+    // equality multipliers in K's order (kept rows' entries unused for Ineq)
+    let mut y: Vec<f64> = vec![0.0; neq];
+    let eq_rows: Vec<(usize, usize)> = (0..m)
+        .filter(|&i| kinds[i] == Kind::Eq)
+        .map(|i| (i, pat.krow[i] - n))
+        .collect();
+    let fixed_rows: Vec<(usize, usize)> = pat
+        .fixed
+        .iter()
+        .enumerate()
+        .map(|(f, &j)| (j, pat.dim - n - pat.fixed.len() + f))
+        .collect();
+
+    const EPS_EQ: f64 = 1e-8;
+    const EPS_PRIMAL: f64 = 1e-11;
+    let mut status = QpStatus::MaxIterations;
+    let mut iterations = 0;
+    let mut best_pres = f64::INFINITY;
+    let mut stall = 0;
+    // the best iterate by `merit`: (merit, d, z, y)
+    let mut best = (f64::INFINITY, d.clone(), z.clone(), y.clone());
+    let mut since_best = 0;
+    let mut prev = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for it in 0..=max_iter {
+        iterations = it;
+        let v = value(&d);
+        // residuals: stationarity rd = P d + q - A'w - (bound sides), with
+        // w the rows' multipliers (equalities: y; inequalities: sum sign z)
+        let mut w = vec![0.0; m];
+        let mut zb = vec![0.0; n];
+        for (k, sd) in sides.iter().enumerate() {
+            if sd.var {
+                zb[sd.idx] += sd.sign * z[k];
+            } else {
+                w[sd.idx] += sd.sign * z[k];
+            }
+        }
+        for &(i, e) in &eq_rows {
+            w[i] = y[e];
+        }
+        for &(j, e) in &fixed_rows {
+            zb[j] += y[e];
+        }
+        let mut pdv = vec![0.0; n];
+        qp.p.sym_upper_mul_add(&d, &mut pdv);
+        let mut atw = vec![0.0; n];
+        qp.a.tr_mul_add(&w, &mut atw);
+        let rd: Vec<f64> = (0..n).map(|j| pdv[j] + qp.q[j] - atw[j] - zb[j]).collect();
+        let dscale = 1.0
+            + norm_inf(&pdv)
+                .max(qn)
+                .max(norm_inf(&atw))
+                .max(norm_inf(&zb));
+        let rp: Vec<f64> = sides
+            .iter()
+            .enumerate()
+            .map(|(k, sd)| gap_of(sd, &d, &v) - s[k])
+            .collect();
+        let mut re = vec![0.0; neq];
+        for &(i, e) in &eq_rows {
+            re[e] = v[i] - qp.l[i];
+        }
+        for &(j, e) in &fixed_rows {
+            re[e] = d[j] - qp.lb[j];
+        }
+        let sz: f64 = s.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let mu = if ns > 0 { sz / ns as f64 } else { 0.0 };
+        let f = 0.5 * pdv.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
+            + qp.q.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>();
+        let pres = norm_inf(&rp).max(norm_inf(&re));
+        let dres = norm_inf(&rd);
+        let zn = norm_inf(&z).max(norm_inf(&y));
+        // distance to the tolerances: <= 1 when solved
+        let merit = (pres / (tol * (1.0 + bn)))
+            .max(dres / (tol * dscale))
+            .max(sz / (tol * (1.0 + f.abs())));
+        // progress: the merit down by a tenth, or a residual or mu halved
+        let progress =
+            merit < 0.9 * best.0 || pres < 0.5 * prev.0 || dres < 0.5 * prev.1 || mu < 0.5 * prev.2;
+        prev = (pres, dres, mu);
+        if progress {
+            since_best = 0;
+        } else {
+            since_best += 1;
+        }
+        if merit < best.0 {
+            best = (merit, d.clone(), z.clone(), y.clone());
+        }
+        if merit <= 1.0 {
+            status = QpStatus::Solved;
+            break;
+        }
+        // infeasible: the multipliers run away while the primal residual stalls
+        if pres < 0.9 * best_pres {
+            best_pres = pres;
+            stall = 0;
+        } else {
+            stall += 1;
+        }
+        if pres > 1e3 * tol * (1.0 + bn) && zn > 1e10 * (1.0 + qn) && stall >= 5 {
+            status = QpStatus::Infeasible;
+            break;
+        }
+        // no progress for a while (the iterates' conditioning limits the
+        // accuracy of the directions), or out of iterations: the best iterate
+        if it == max_iter || since_best >= 8 {
+            status = if best.0 <= 1.0 {
+                QpStatus::Solved
+            } else if best.0 <= 1e3 {
+                QpStatus::Inaccurate
+            } else if pres > 1e3 * tol * (1.0 + bn) && zn > 1e6 * (1.0 + qn) {
+                QpStatus::Infeasible
+            } else {
+                QpStatus::MaxIterations
+            };
+            d = best.1.clone();
+            z = best.2.clone();
+            y = best.3.clone();
+            break;
+        }
+
+        // the Newton matrix
+        let mut dx = vec![0.0; n];
+        let mut wr = vec![0.0; m];
+        for (k, sd) in sides.iter().enumerate() {
+            if sd.var {
+                dx[sd.idx] += z[k] / s[k];
+            } else {
+                wr[sd.idx] += z[k] / s[k];
+            }
+        }
+        let mut dr = vec![0.0; neq];
+        for i in 0..m {
+            match kinds[i] {
+                Kind::Ineq => dr[pat.krow[i] - n] = -1.0 / wr[i],
+                Kind::Eq => dr[pat.krow[i] - n] = 0.0,
+                Kind::Free => {}
+            }
+        }
+        let dx_reg: Vec<f64> = dx.iter().map(|v| v + EPS_PRIMAL).collect();
+        let dr_reg: Vec<f64> = dr.iter().map(|v| v - EPS_EQ).collect();
+        let k_reg = pat.values(qp, &dx_reg, &dr_reg);
+        // refinement against the matrix without the regularization
+        let k_exact = pat.values(qp, &dx, &dr);
+        if !pat.factor(&k_reg) {
+            status = QpStatus::Failed;
+            break;
+        }
+        // the direction for complementarity targets `rc` (s z - target)
+        let direction = |pat: &mut Pattern, rc: &[f64]| -> Option<Direction> {
+            // h: sum over sides of sign (-rc - z rp)/s
+            let mut hb = vec![0.0; n];
+            let mut hr = vec![0.0; m];
+            for (k, sd) in sides.iter().enumerate() {
+                let h = sd.sign * (-rc[k] - z[k] * rp[k]) / s[k];
+                if sd.var {
+                    hb[sd.idx] += h;
+                } else {
+                    hr[sd.idx] += h;
+                }
+            }
+            let mut b = vec![0.0; pat.dim];
+            for j in 0..n {
+                b[j] = -rd[j] + hb[j];
+            }
+            for i in 0..m {
+                if kinds[i] == Kind::Ineq {
+                    b[pat.krow[i]] = hr[i] / wr[i];
+                }
+            }
+            for &(_, e) in eq_rows.iter().chain(&fixed_rows) {
+                b[n + e] = -re[e];
+            }
+            let x = pat.solve(&k_exact, &b);
+            if x.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            let dd = x[..n].to_vec();
+            let dv = value(&dd);
+            let mut ds = vec![0.0; ns];
+            let mut dz = vec![0.0; ns];
+            for (k, sd) in sides.iter().enumerate() {
+                let dval = if sd.var { dd[sd.idx] } else { dv[sd.idx] };
+                ds[k] = sd.sign * dval + rp[k];
+                dz[k] = (-rc[k] - z[k] * ds[k]) / s[k];
+            }
+            // the rows' multiplier steps as the solve gives them (-lambda):
+            // recomputed from dd they would carry its error times z/s, which
+            // is large on the active rows near the solution
+            let mut sum = vec![0.0; m];
+            for (k, sd) in sides.iter().enumerate() {
+                if !sd.var {
+                    sum[sd.idx] += sd.sign * dz[k];
+                }
+            }
+            for (k, sd) in sides.iter().enumerate() {
+                if !sd.var {
+                    let i = sd.idx;
+                    let gap = -x[pat.krow[i]] - sum[i];
+                    dz[k] += sd.sign * gap * (z[k] / s[k]) / wr[i];
+                }
+            }
+            // equality multipliers: K's unknowns are -y
+            let dy: Vec<f64> = x[n..].iter().map(|v| -v).collect();
+            Some(Direction { dd, ds, dz, dy })
+        };
+        // predictor
+        let rc_aff: Vec<f64> = s.iter().zip(&z).map(|(a, b)| a * b).collect();
+        let Some(Direction {
+            ds: ds_a, dz: dz_a, ..
+        }) = direction(pat, &rc_aff)
+        else {
+            status = QpStatus::Failed;
+            break;
+        };
+
+        let (ap, ad) = (max_step(&s, &ds_a), max_step(&z, &dz_a));
+        let mu_aff = if ns > 0 {
+            (0..ns)
+                .map(|k| (s[k] + ap * ds_a[k]) * (z[k] + ad * dz_a[k]))
+                .sum::<f64>()
+                / ns as f64
+        } else {
+            0.0
+        };
+        let sigma = if mu > 0.0 {
+            (mu_aff / mu).clamp(0.0, 1.0).powi(3)
+        } else {
+            0.0
+        };
+        // corrector
+        let rc: Vec<f64> = (0..ns)
+            .map(|k| s[k] * z[k] + ds_a[k] * dz_a[k] - sigma * mu)
+            .collect();
+        let Some(Direction { dd, ds, dz, dy }) = direction(pat, &rc) else {
+            status = QpStatus::Failed;
+            break;
+        };
+        let alpha = (0.995 * max_step(&s, &ds).min(max_step(&z, &dz))).min(1.0);
+        for j in 0..n {
+            d[j] += alpha * dd[j];
+        }
+        for k in 0..ns {
+            s[k] = (s[k] + alpha * ds[k]).max(1e-300);
+            z[k] = (z[k] + alpha * dz[k]).max(1e-300);
+        }
+        for (e, v) in dy.iter().enumerate() {
+            y[e] += alpha * v;
+        }
+    }
+
+    // multipliers in the QpData convention: P d + q + A'y + z = 0
+    let mut yo = vec![0.0; m];
+    let mut zo = vec![0.0; n];
+    for (k, sd) in sides.iter().enumerate() {
+        if sd.var {
+            zo[sd.idx] -= sd.sign * z[k];
+        } else {
+            yo[sd.idx] -= sd.sign * z[k];
+        }
+    }
+    for &(i, e) in &eq_rows {
+        yo[i] = -y[e];
+    }
+    for &(j, e) in &fixed_rows {
+        zo[j] -= y[e];
+    }
+    if d.iter().chain(&yo).chain(&zo).any(|v| !v.is_finite()) {
+        return QpSolution::failed(n, m, QpStatus::Failed);
+    }
+    QpSolution {
+        status,
+        d,
+        y: yo,
+        z: zo,
+        iterations,
+    }
+}
