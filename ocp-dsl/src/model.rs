@@ -214,6 +214,8 @@ pub struct CompiledModel {
     info: ProblemInfo,
     pub point: Family,
     pub endpoint: Family,
+    /// The path constraints alone (values only: the seeder's fitness).
+    path: Tape,
     guess: Tape,
     /// For each output of the guess tape: (is_state, index).
     guess_targets: Vec<(bool, usize)>,
@@ -237,6 +239,13 @@ impl CompiledModel {
             Input::Static(k) => nx + nu + k,
             Input::Time => nx + nu + ns,
             other => unreachable!("{other:?} in the point family"),
+        });
+        let path = compile(&r.path, d.point_inputs(), move |i| match i {
+            Input::State(k) => k,
+            Input::Control(k) => nx + k,
+            Input::Static(k) => nx + nu + k,
+            Input::Time => nx + nu + ns,
+            other => unreachable!("{other:?} in a path constraint"),
         });
         let endpoint_roots: Vec<_> = std::iter::once(r.objective.clone())
             .chain(r.boundary.iter().cloned())
@@ -271,6 +280,7 @@ impl CompiledModel {
             info: r.info,
             point: Family::new(point),
             endpoint: Family::new(endpoint),
+            path,
             guess,
             guess_targets,
             static_guess: r.static_guess,
@@ -284,6 +294,9 @@ impl OcpModel for CompiledModel {
     }
     fn point(&self, z: &[f64], out: &mut [f64]) {
         self.point.eval(z, out)
+    }
+    fn path(&self, z: &[f64], out: &mut [f64]) {
+        SCRATCH.with(|s| self.path.eval_f64(z, &mut s.borrow_mut().f, out));
     }
     fn point_jacobian_pattern(&self) -> &SparsityPattern {
         &self.point.jac

@@ -22,6 +22,14 @@ pub trait OcpModel: Send + Sync {
 
     /// `out = [f; g; L]` at `z = [x, u, s, t]`.
     fn point(&self, z: &[f64], out: &mut [f64]);
+    /// `out = g`, the path constraints alone, at `z` (the seeder evaluates
+    /// them many thousand times). The default takes them from [`point`](Self::point).
+    fn path(&self, z: &[f64], out: &mut [f64]) {
+        let nx = self.info().states.len();
+        let mut all = vec![0.0; self.info().dims().point_outputs()];
+        self.point(z, &mut all);
+        out.copy_from_slice(&all[nx..nx + out.len()]);
+    }
     fn point_jacobian_pattern(&self) -> &SparsityPattern;
     fn point_jacobian(&self, z: &[f64], values: &mut [f64]);
     fn point_hessian_pattern(&self) -> &SparsityPattern;

@@ -117,6 +117,7 @@ struct Pattern {
 }
 
 const NONE: usize = usize::MAX;
+const REFINE_TOL: f64 = 1e-12;
 
 impl Pattern {
     fn matches(&self, qp: &QpData, kinds: &[Kind], fixed: &[usize]) -> bool {
@@ -323,7 +324,7 @@ impl Pattern {
             let mut r: Vec<f64> = b.iter().zip(&kx).map(|(a, c)| a - c).collect();
             let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             // converged, or no longer improving
-            if rn.is_nan() || rn <= 1e-15 * (1.0 + bn) || rn > 0.5 * last {
+            if rn.is_nan() || rn <= REFINE_TOL * (1.0 + bn) || rn > 0.5 * last {
                 break;
             }
             last = rn;

@@ -343,7 +343,7 @@ pub fn pso_seed<'a>(
         let (smp, len) = spline.sample(samples);
         let length = *len.last().unwrap();
         let mut z = vec![0.0; d.point_inputs()];
-        let mut out = vec![0.0; d.point_outputs()];
+        let mut out = vec![0.0; np];
         let mut viol = 0.0;
         for (k, (pos, tan)) in smp.iter().enumerate() {
             let (x, u) = &defaults[k];
@@ -359,9 +359,9 @@ pub fn pso_seed<'a>(
             z[d.nx..d.nx + d.nu].copy_from_slice(u);
             z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&statics);
             z[d.nx + d.nu + d.ns] = t0 + (tf0 - t0) * k as f64 / samples as f64;
-            model.point(&z, &mut out);
+            model.path(&z, &mut out);
             for p in 0..np {
-                let g = out[d.nx + p];
+                let g = out[p];
                 let c = &info.path[p];
                 let v = if g.is_finite() {
                     (c.lower - g).max(0.0) + (g - c.upper).max(0.0)
