@@ -121,9 +121,12 @@ pub enum MeshOutcome {
     Fixed,
     /// Error and margin tolerances met.
     Converged,
-    /// `max_mesh_iter` refinements made (or the time limit reached) without
-    /// meeting them.
+    /// `max_mesh_iter` refinements made without meeting them.
     MaxMeshIterations,
+    /// The time limit ran out before the tolerances were met (between two
+    /// meshes, or in the SQP on a finer one: then the previous mesh's
+    /// solution is the answer).
+    TimeLimit,
     /// The next mesh would have more than `max_total_points` points.
     TooManyPoints,
     /// The SQP failed on a mesh; the run stopped there, with the previous
@@ -207,8 +210,13 @@ pub fn solve_refined(
         history.push(e);
         if !sol.status.is_success() {
             // the previous mesh's solution is the answer, if there is one
+            let outcome = if sol.status == crate::sqp::SqpStatus::TimeLimit && last_good.is_some() {
+                MeshOutcome::TimeLimit
+            } else {
+                MeshOutcome::SolveFailed
+            };
             let sol = last_good.take().unwrap_or(sol);
-            return Ok(done(sol, history, MeshOutcome::SolveFailed));
+            return Ok(done(sol, history, outcome));
         }
         let next = match sol.mesh.refine(
             &check.ode_error,
@@ -231,7 +239,7 @@ pub fn solve_refined(
         // time_limit bounds the whole run, not each mesh
         let left = options.sqp.time_limit - started.elapsed().as_secs_f64();
         if left <= 0.0 {
-            return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
+            return Ok(done(sol, history, MeshOutcome::TimeLimit));
         }
         opts.sqp.time_limit = left;
         // a solution whose ODE error is of the order of the states themselves

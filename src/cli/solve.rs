@@ -519,7 +519,11 @@ fn print_summary(
         MeshOutcome::Fixed => String::new(),
         MeshOutcome::Converged => format!(", refined {} time(s), converged", run.history.len() - 1),
         MeshOutcome::MaxMeshIterations => format!(
-            ", refined {} time(s), stopped at max_mesh_iter or the time limit before the tolerance",
+            ", refined {} time(s), stopped at max_mesh_iter before the tolerance",
+            run.history.len() - 1
+        ),
+        MeshOutcome::TimeLimit => format!(
+            ", refined {} time(s), stopped at the time limit before the tolerance; this is the last mesh solved",
             run.history.len() - 1
         ),
         MeshOutcome::TooManyPoints => format!(
