@@ -204,16 +204,16 @@ fn verification_of_the_brachistochrone_matches_the_closed_form() {
 }
 
 /// Issue #4: the AUV at 50 nodes from the clamped-cubic guess is solved to
-/// the KKT tolerance by both QP backends. The local optimum depends on the
+/// the KKT tolerance by every QP backend. The local optimum depends on the
 /// path the iterates take; an independent interior-point solver finds
 /// 54.26-54.40 s on this transcription, so tf must land in [54.0, 54.5].
-/// About 45 s in release:
+/// About 50 s in release:
 /// `cargo test --release --features osqp --test solve -- --ignored`.
 #[cfg(feature = "osqp")]
 #[test]
 #[ignore]
-fn auv_spline_guess_solves_with_both_backends() {
-    for qp in ["clarabel", "osqp"] {
+fn auv_spline_guess_solves_with_every_backend() {
+    for qp in ["ipm", "clarabel", "osqp"] {
         let j = solve_json(&[
             "models/auv.ocp",
             "--guess",

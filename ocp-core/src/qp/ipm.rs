@@ -399,7 +399,10 @@ impl IpmQp {
         {
             return QpSolution::failed(n, m, QpStatus::Failed);
         }
-        if (0..m).any(|i| qp.l[i] > qp.u[i]) || (0..n).any(|j| qp.lb[j] > qp.ub[j]) {
+        // l > u, or a row equal to an infinite value: no point satisfies it
+        let empty_row =
+            |i: usize| qp.l[i] > qp.u[i] || (qp.l[i] == qp.u[i] && !qp.l[i].is_finite());
+        if (0..m).any(empty_row) || (0..n).any(|j| qp.lb[j] > qp.ub[j]) {
             return QpSolution::failed(n, m, QpStatus::Infeasible);
         }
         let kinds: Vec<Kind> = (0..m)
@@ -594,8 +597,9 @@ fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution 
         }
     }
     let ns = sides.len();
-    let neq = pat.dim - n; // kept rows and fixed variables: K's second block
-                           // scales for the stopping tests
+    // K's second block: the kept rows and the fixed variables
+    let neq = pat.dim - n;
+    // scales for the stopping tests
     let qn = norm_inf(qp.q);
     let bn = sides
         .iter()
