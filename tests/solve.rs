@@ -226,3 +226,26 @@ fn auv_spline_guess_solves_with_every_backend() {
         assert!((54.0..=54.5).contains(&tf), "{qp}: tf = {tf}");
     }
 }
+
+/// Another vehicle through the same seeder: the kinematic car of
+/// `models/car.ocp` is solved from its PSO seed, clear of the discs at the
+/// nodes, in no less than the straight-line bound of its header (10.218 s:
+/// rest to rest over 62.65 m with acceleration 2 and braking 3 m/s^2) and
+/// within 5% of it (the discs cost a small detour).
+#[test]
+fn car_past_three_discs_solves_from_its_pso_seed() {
+    let j = solve_json(&["models/car.ocp"]);
+    assert!(
+        matches!(j["status"].as_str(), Some("Solved" | "SolvedAcceptable")),
+        "{j}"
+    );
+    assert_eq!(j["guess"], "pso");
+    let l = (55.0f64.powi(2) + 30.0f64.powi(2)).sqrt();
+    let bound = 5.0 / 6.0 * (12.0 * l / 5.0).sqrt();
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!(
+        tf >= bound * (1.0 - 1e-9) && tf <= 1.05 * bound,
+        "tf = {tf}, bound {bound}"
+    );
+    assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{j}");
+}
