@@ -249,3 +249,33 @@ fn car_past_three_discs_solves_from_its_pso_seed() {
     );
     assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{j}");
 }
+
+/// Issue #5: the PSO seed over ten `rng` values. An independent
+/// interior-point solver started from a naive shortest-path PSO lands in a
+/// worse basin, 57.5-58.4 s, and from the linear and spline guesses at
+/// 54.26 and 54.40 s (`../shared/auv-reference.md`): every seed must be
+/// solved, collision-free at the nodes, in the good basin (tf below 55 s).
+/// How many reach the issue's 54.3 s is printed, with the spread.
+#[test]
+fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
+    let mut tfs = Vec::new();
+    for rng in 1..=10 {
+        let j = solve_json(&["models/auv.ocp", "--rng", &rng.to_string(), "--quiet"]);
+        assert!(
+            matches!(j["status"].as_str(), Some("Solved" | "SolvedAcceptable")),
+            "rng {rng}: {j}"
+        );
+        assert!(
+            j["max_violation"].as_f64().unwrap() <= 1e-6,
+            "rng {rng}: {j}"
+        );
+        let tf = j["statics"]["tf"].as_f64().unwrap();
+        assert!(tf < 55.0, "rng {rng}: tf = {tf}, a worse basin");
+        tfs.push(tf);
+    }
+    let (lo, hi) = tfs
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+    let good = tfs.iter().filter(|&&t| t <= 54.3).count();
+    eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.3 s");
+}

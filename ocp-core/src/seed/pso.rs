@@ -384,7 +384,7 @@ pub fn pso_seed<'a>(
     let run_swarm = |sw: usize| -> (Vec<f64>, (f64, f64, f64)) {
         let seed = settings
             .rng
-            .wrapping_add(sw as u64 * 0x9E37_79B9_7F4A_7C15)
+            .wrapping_add((sw as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
             .wrapping_mul(0x2545_F491_4F6C_DD1D)
             ^ 0x5EED;
         let mut rng = Rng(seed);
@@ -465,16 +465,19 @@ pub fn pso_seed<'a>(
     } else {
         let ids: Vec<usize> = (0..swarms).collect();
         let chunk = swarms.div_ceil(threads);
-        std::thread::scope(|sc| {
+        // a swarm whose thread failed is an error, not a swarm less
+        let joined: Option<Vec<Vec<_>>> = std::thread::scope(|sc| {
             let handles: Vec<_> = ids
                 .chunks(chunk)
                 .map(|c| sc.spawn(|| c.iter().map(|&sw| run_swarm(sw)).collect::<Vec<_>>()))
                 .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_default())
-                .collect()
-        })
+            handles.into_iter().map(|h| h.join().ok()).collect()
+        });
+        joined
+            .ok_or_else(|| PsoError("a swarm's thread failed".into()))?
+            .into_iter()
+            .flatten()
+            .collect()
     };
     let (gbest, gfit) = results
         .into_iter()
