@@ -6,11 +6,12 @@ use ::clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus,
 
 /// Clarabel with tight tolerances; its conic form is built from [`QpData`]
 /// (equalities as a zero cone, every finite inequality side as a
-/// nonnegative slack). The solver of the last sparsity pattern is kept and
-/// its data updated in place, so its KKT system's ordering and symbolic
-/// factorization are computed once per pattern (the SQP's QPs share one;
-/// its elastic QPs another). The scaling (equilibration) found for the
-/// first QP of a pattern is kept for the next ones.
+/// nonnegative slack). The solvers of the last two sparsity patterns (the
+/// SQP's QPs share one, its elastic QPs another) are kept and their data
+/// updated in place, so a KKT system's ordering and symbolic factorization
+/// are computed once per pattern. A reused solver keeps the scaling
+/// (equilibration) of the first QP of its pattern; when a reused solve does
+/// not end `Solved`, a solver set up for the QP solves it again.
 pub struct ClarabelQp {
     pub settings: DefaultSettings<f64>,
     cache: Vec<Cached>,
@@ -185,13 +186,19 @@ impl QpSolver for ClarabelQp {
         // QP is solved again by a solver set up for it.
         let q = qp.q.to_vec();
         let mut slot = self.cache.iter().position(|c| c.key == key);
+        // iterations of a reused solve that is then redone
+        let mut wasted = 0;
         if let Some(k) = slot {
             let c = &mut self.cache[k].solver;
-            let ok = c.update_data(&p.nzval, &q, &a.nzval, &b).is_ok() && {
+            let updated = c.update_data(&p.nzval, &q, &a.nzval, &b).is_ok();
+            let ok = updated && {
                 c.solve();
                 c.solution.status == SolverStatus::Solved
             };
             if !ok {
+                if updated {
+                    wasted = c.solution.iterations as usize;
+                }
                 self.cache.remove(k);
                 slot = None;
             }
@@ -250,7 +257,7 @@ impl QpSolver for ClarabelQp {
             d,
             y,
             z,
-            iterations: sol.iterations as usize,
+            iterations: sol.iterations as usize + wasted,
         }
     }
 }
