@@ -25,6 +25,7 @@
 //! method's (cheaper) answer on the others.
 
 use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStatus};
+use crate::sparse::Csc;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -104,8 +105,8 @@ struct Pattern {
     // one row per fixed variable
     dim: usize,
     krow: Vec<usize>,
-    k_colptr: Vec<usize>,
-    k_rowval: Vec<usize>,
+    /// K's pattern (values zero), copied for the matrices filled by `fill`
+    k: Csc,
     p_map: Vec<usize>,
     a_map: Vec<usize>,
     fixed_map: Vec<usize>,
@@ -217,8 +218,13 @@ impl Pattern {
             fixed: fixed.to_vec(),
             dim,
             krow,
-            k_colptr,
-            k_rowval,
+            k: Csc {
+                nrows: dim,
+                ncols: dim,
+                nzval: vec![0.0; k_rowval.len()],
+                colptr: k_colptr,
+                rowval: k_rowval,
+            },
             p_map,
             a_map,
             fixed_map,
@@ -230,10 +236,12 @@ impl Pattern {
         })
     }
 
-    /// The values of `K` for the diagonal terms `dx` (variables) and `dr`
-    /// (the kept rows and fixed variables, in K's order from `n`).
-    fn values(&self, qp: &QpData, dx: &[f64], dr: &[f64]) -> Vec<f64> {
-        let mut k = vec![0.0; self.k_rowval.len()];
+    /// Fills `k` (a copy of `self.k`) with `K` for the diagonal terms `dx`
+    /// (variables) and `dr` (the kept rows and fixed variables, in K's
+    /// order from `n`).
+    fn fill(&self, qp: &QpData, dx: &[f64], dr: &[f64], k: &mut Csc) {
+        let k = &mut k.nzval;
+        k.iter_mut().for_each(|v| *v = 0.0);
         for (t, &pos) in self.p_map.iter().enumerate() {
             if pos != NONE {
                 k[pos] += qp.p.nzval[t];
@@ -253,16 +261,15 @@ impl Pattern {
         for (c, v) in dr.iter().enumerate() {
             k[self.diag[self.n + c]] += v;
         }
-        k
     }
 
     fn factor(&mut self, k: &[f64]) -> bool {
         let sym = SymbolicSparseColMatRef::new_checked(
             self.dim,
             self.dim,
-            &self.k_colptr,
+            &self.k.colptr,
             None,
-            &self.k_rowval,
+            &self.k.rowval,
         );
         let mat = SparseColMatRef::new(sym, k);
         let reg = LdltRegularization {
@@ -296,33 +303,19 @@ impl Pattern {
         );
     }
 
-    /// `y = K x` for the upper triangle `k`.
-    fn mul(&self, k: &[f64], x: &[f64]) -> Vec<f64> {
-        let mut y = vec![0.0; x.len()];
-        for c in 0..self.dim {
-            for t in self.k_colptr[c]..self.k_colptr[c + 1] {
-                let r = self.k_rowval[t];
-                y[r] += k[t] * x[c];
-                if r != c {
-                    y[c] += k[t] * x[r];
-                }
-            }
-        }
-        y
-    }
-
     /// Solves `K x = b` (the factorized matrix is `K` up to the
     /// regularization of the equality rows) with iterative refinement
     /// against `k_exact`.
-    fn solve(&mut self, k_exact: &[f64], b: &[f64]) -> Vec<f64> {
+    fn solve(&mut self, k_exact: &Csc, b: &[f64]) -> Vec<f64> {
         let mut x = b.to_vec();
         self.solve_in_place(&mut x);
-        let bn = b.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let bn = norm_inf(b);
         let mut last = f64::INFINITY;
         for _ in 0..10 {
-            let kx = self.mul(k_exact, &x);
+            let mut kx = vec![0.0; x.len()];
+            k_exact.sym_upper_mul_add(&x, &mut kx);
             let mut r: Vec<f64> = b.iter().zip(&kx).map(|(a, c)| a - c).collect();
-            let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let rn = norm_inf(&r);
             // converged, or no longer improving
             if rn.is_nan() || rn <= REFINE_TOL * (1.0 + bn) || rn > 0.5 * last {
                 break;
@@ -464,6 +457,21 @@ impl IpmQp {
     }
 }
 
+/// The largest magnitude in each column of `D P D`, for `P` holding the
+/// upper triangle of a symmetric matrix.
+fn p_col_max(p: &Csc, d: &[f64]) -> Vec<f64> {
+    let mut col = vec![0.0f64; p.ncols];
+    for c in 0..p.ncols {
+        for t in p.colptr[c]..p.colptr[c + 1] {
+            let r = p.rowval[t];
+            let v = (d[r] * p.nzval[t] * d[c]).abs();
+            col[c] = col[c].max(v);
+            col[r] = col[r].max(v);
+        }
+    }
+    col
+}
+
 /// Ruiz equilibration of `[P A'; A 0]`: `P~ = c D P D`, `q~ = c D q`,
 /// `A~ = E A D`, bounds divided by `D`, rows' sides times `E`.
 struct Scaling {
@@ -485,15 +493,9 @@ impl Scaling {
             }
         };
         for _ in 0..10 {
-            let mut col = vec![0.0f64; n];
+            let mut col = p_col_max(qp.p, &d);
             let mut row = vec![0.0f64; m];
             for c in 0..n {
-                for t in qp.p.colptr[c]..qp.p.colptr[c + 1] {
-                    let r = qp.p.rowval[t];
-                    let v = (d[r] * qp.p.nzval[t] * d[c]).abs();
-                    col[c] = col[c].max(v);
-                    col[r] = col[r].max(v);
-                }
                 for t in qp.a.colptr[c]..qp.a.colptr[c + 1] {
                     let r = qp.a.rowval[t];
                     let v = (e[r] * qp.a.nzval[t] * d[c]).abs();
@@ -509,15 +511,7 @@ impl Scaling {
             }
         }
         // the objective's scale: the mean column size of P~ and the size of q~
-        let mut col = vec![0.0f64; n];
-        for c in 0..n {
-            for t in qp.p.colptr[c]..qp.p.colptr[c + 1] {
-                let r = qp.p.rowval[t];
-                let v = (d[r] * qp.p.nzval[t] * d[c]).abs();
-                col[c] = col[c].max(v);
-                col[r] = col[r].max(v);
-            }
-        }
+        let col = p_col_max(qp.p, &d);
         let mean = if n > 0 {
             col.iter().sum::<f64>() / n as f64
         } else {
@@ -533,7 +527,7 @@ impl Scaling {
         Scaling { d, e, c }
     }
 
-    fn matrices(&self, qp: &QpData) -> (crate::sparse::Csc, crate::sparse::Csc) {
+    fn matrices(&self, qp: &QpData) -> (Csc, Csc) {
         let mut p = qp.p.clone();
         for c in 0..p.ncols {
             for t in p.colptr[c]..p.colptr[c + 1] {
@@ -657,6 +651,8 @@ fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution 
     // the best iterate by `merit`: (merit, d, z, y)
     let mut best = (f64::INFINITY, d.clone(), z.clone(), y.clone());
     let mut since_best = 0;
+    // the Newton matrix, regularized (factored) and exact (for refinement)
+    let (mut k_reg, mut k_exact) = (pat.k.clone(), pat.k.clone());
     let mut prev = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     for it in 0..=max_iter {
         iterations = it;
@@ -776,10 +772,10 @@ fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution 
         }
         let dx_reg: Vec<f64> = dx.iter().map(|v| v + EPS_PRIMAL).collect();
         let dr_reg: Vec<f64> = dr.iter().map(|v| v - EPS_EQ).collect();
-        let k_reg = pat.values(qp, &dx_reg, &dr_reg);
+        pat.fill(qp, &dx_reg, &dr_reg, &mut k_reg);
         // refinement against the matrix without the regularization
-        let k_exact = pat.values(qp, &dx, &dr);
-        if !pat.factor(&k_reg) {
+        pat.fill(qp, &dx, &dr, &mut k_exact);
+        if !pat.factor(&k_reg.nzval) {
             status = QpStatus::Failed;
             break;
         }
