@@ -24,12 +24,29 @@ use faer::sparse::{SparseColMat, Triplet};
 
 /// Where the active constraints sit: +1 at the upper bound, -1 at the
 /// lower, 2 an equality, 0 inactive.
+#[derive(Clone)]
 pub struct ActiveSet {
     pub rows: Vec<i8>,
     pub vars: Vec<i8>,
+    /// Rows and variables made active because the step crossed them: they
+    /// stay active for the rest of the attempt. Freeing them again on a
+    /// slightly wrong-signed multiplier made a degenerate bound flip in and
+    /// out on every round (seen on the AUV from the clamped cubic: 4 rounds
+    /// spent on one variable, every iteration, and no Newton step taken).
+    pub pinned_rows: Vec<bool>,
+    pub pinned_vars: Vec<bool>,
+    /// Changes made by [`newton_step`] so far.
+    pub changes: usize,
 }
 
 impl ActiveSet {
+    /// How many rows and variables sit differently in `other`.
+    pub fn differences(&self, other: &ActiveSet) -> usize {
+        let rows = self.rows.iter().zip(&other.rows).filter(|(a, b)| a != b);
+        let vars = self.vars.iter().zip(&other.vars).filter(|(a, b)| a != b);
+        rows.count() + vars.count()
+    }
+
     /// The QP solution's active set: rows with a nonzero multiplier or at a
     /// bound of the linearization, variables at their (NLP) bounds.
     #[allow(clippy::too_many_arguments)]
@@ -74,7 +91,13 @@ impl ActiveSet {
                 }
             })
             .collect();
-        ActiveSet { rows, vars }
+        ActiveSet {
+            changes: 0,
+            pinned_rows: vec![false; c.len()],
+            pinned_vars: vec![false; x.len()],
+            rows,
+            vars,
+        }
     }
 }
 
@@ -163,9 +186,10 @@ pub fn newton_step(
     let scale = 1.0 + sol[nf..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (k, &i) in rows.iter().enumerate() {
         let y = sol[nf + k];
-        if wrong_sign(active.rows[i], y, scale) {
+        if !active.pinned_rows[i] && wrong_sign(active.rows[i], y, scale) {
             active.rows[i] = 0;
             changed = true;
+            active.changes += 1;
         }
         lambda[i] = y;
     }
@@ -174,9 +198,13 @@ pub fn newton_step(
     w_upper.sym_upper_mul_add(&d, &mut r);
     jac.tr_mul_add(&lambda, &mut r);
     for j in 0..n {
-        if matches!(active.vars[j], 1 | -1) && wrong_sign(active.vars[j], -r[j], scale) {
+        if matches!(active.vars[j], 1 | -1)
+            && !active.pinned_vars[j]
+            && wrong_sign(active.vars[j], -r[j], scale)
+        {
             active.vars[j] = 0;
             changed = true;
+            active.changes += 1;
         }
     }
     // the inactive side must stay satisfied to first order
@@ -188,10 +216,14 @@ pub fn newton_step(
             let slack = 1e-9 * (1.0 + v.abs());
             if v < cl[i] - slack {
                 active.rows[i] = -1;
+                active.pinned_rows[i] = true;
                 changed = true;
+                active.changes += 1;
             } else if v > cu[i] + slack {
                 active.rows[i] = 1;
+                active.pinned_rows[i] = true;
                 changed = true;
+                active.changes += 1;
             }
         }
     }
@@ -200,10 +232,14 @@ pub fn newton_step(
             let v = x[j] + d[j];
             if v < xl[j] {
                 active.vars[j] = -1;
+                active.pinned_vars[j] = true;
                 changed = true;
+                active.changes += 1;
             } else if v > xu[j] {
                 active.vars[j] = 1;
+                active.pinned_vars[j] = true;
                 changed = true;
+                active.changes += 1;
             }
         }
     }
@@ -274,6 +310,11 @@ fn solve_kkt(
     let n = jac.ncols;
     let na = rows.len();
     let dim = n + na;
+    // every variable at a bound and no active row: nothing to solve (QDLDL
+    // indexes its first pivot unchecked, so an empty matrix would panic)
+    if dim == 0 {
+        return Some(Vec::new());
+    }
     let mut slot = vec![usize::MAX; jac.nrows];
     for (k, &i) in rows.iter().enumerate() {
         slot[i] = n + k;

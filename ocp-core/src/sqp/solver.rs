@@ -54,6 +54,15 @@ fn violation(c: &[f64], cl: &[f64], cu: &[f64]) -> (f64, f64) {
     (s, m)
 }
 
+/// Most differences between two consecutive QPs' active sets for the
+/// local phase to be tried (the accepted Newton steps of the AUV and the
+/// validation models came with 0 to 3).
+const SETTLED_CHANGES: usize = 3;
+/// Rounds of active-set changes in one Newton attempt, and the most
+/// changes in all: beyond them the attempt is given up.
+const NEWTON_ROUNDS: usize = 6;
+const NEWTON_CHANGES: usize = 8;
+
 fn norm_inf(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, x| a.max(x.abs()))
 }
@@ -219,6 +228,7 @@ pub fn solve(
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None; // (theta, f, x, lambda)
     let mut last_step = (0.0, 0.0);
     let mut flags = String::new();
+    let mut prev_act: Option<ActiveSet> = None;
     // ends the solve with `status` and the best iterate seen
     macro_rules! stop_best {
         ($status:expr, $message:expr) => {{
@@ -457,12 +467,24 @@ pub fn solve(
         };
         let tiny = norm_inf(&d) <= 1e-14 * (1.0 + norm_inf(&cur.x));
         let mut accepted: Option<(Point, Vec<f64>, f64, bool)> = None;
-        if try_newton && !elastic && !restoring && !tiny {
-            let mut act =
-                ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu));
+        // the QP's active set, and whether it has settled: Newton's step on
+        // an active set that is still moving is rarely accepted, and an
+        // accepted one can be far off (from the PSO seed one took tf to its
+        // bound with violations of 6e3); each attempt costs factorizations
+        let qp_act = (!elastic && !restoring)
+            .then(|| ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu)));
+        let settled = match (&qp_act, &prev_act) {
+            (Some(a), Some(p)) => a.differences(p) <= SETTLED_CHANGES,
+            _ => false,
+        };
+        if try_newton && settled && !tiny {
+            let mut act = qp_act.clone().expect("settled implies an active set");
             // a few rounds of active-set changes, then the step or nothing
             let mut step = None;
-            for _ in 0..4 {
+            for _ in 0..NEWTON_ROUNDS {
+                if act.changes > NEWTON_CHANGES {
+                    break;
+                }
                 match newton_step(
                     &hess_raw.assembler.matrix,
                     &g,
@@ -492,6 +514,7 @@ pub fn solve(
                 }
             }
         }
+        prev_act = qp_act;
         let mut alpha = 1.0;
         while accepted.is_none() && alpha >= 1e-8 {
             if let Some((p, th)) = trial(&d, alpha) {
