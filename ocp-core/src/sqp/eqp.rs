@@ -469,3 +469,98 @@ fn solve_ldl(
         .fold(0.0f64, |a, (b, v)| a.max((b - v).abs()));
     (rr <= 1e-10 * (1.0 + bnorm) && first.iter().all(|v| v.is_finite())).then_some(first)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn diag(v: &[f64]) -> Csc {
+        let n = v.len();
+        Csc {
+            nrows: n,
+            ncols: n,
+            colptr: (0..=n).collect(),
+            rowval: (0..n).collect(),
+            nzval: v.to_vec(),
+        }
+    }
+
+    fn no_rows(n: usize) -> Csc {
+        Csc {
+            nrows: 0,
+            ncols: n,
+            colptr: vec![0; n + 1],
+            rowval: vec![],
+            nzval: vec![],
+        }
+    }
+
+    fn inactive(n: usize) -> ActiveSet {
+        ActiveSet {
+            rows: vec![],
+            vars: vec![0; n],
+            pinned_rows: vec![],
+            pinned_vars: vec![false; n],
+            changes: 0,
+        }
+    }
+
+    #[test]
+    fn a_crossed_bound_joins_the_active_set_and_gives_the_constrained_minimizer() {
+        // min (x1 - 2)^2 + (x2 - 1)^2 with x1 <= 1, from x = 0: the free step
+        // (2, 1) crosses x1 <= 1; on the bound the step is (1, 1), and the
+        // bound's multiplier z1 = -(g1 + W11 d1) = -(-4 + 2) = 2 > 0
+        let w = diag(&[2.0, 2.0]);
+        let g = [-4.0, -2.0];
+        let (x, xl, xu) = ([0.0, 0.0], [-10.0, -10.0], [1.0, 10.0]);
+        let mut act = inactive(2);
+        let r = newton_step(
+            &w,
+            &g,
+            &no_rows(2),
+            &[],
+            (&[], &[]),
+            &x,
+            (&xl, &xu),
+            &mut act,
+        );
+        assert!(matches!(r, Err(true)));
+        assert_eq!(act.vars, vec![1, 0]);
+        assert!(act.pinned_vars[0] && act.changes == 1);
+        let (d, _) = newton_step(
+            &w,
+            &g,
+            &no_rows(2),
+            &[],
+            (&[], &[]),
+            &x,
+            (&xl, &xu),
+            &mut act,
+        )
+        .expect("the second round settles");
+        assert!((d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn every_variable_at_a_bound_and_no_row_is_a_step_without_a_system() {
+        // QDLDL indexes the first pivot of the matrix unchecked: an empty
+        // KKT system used to panic
+        let w = diag(&[1.0, 1.0]);
+        let (x, xl, xu) = ([0.5, 0.0], [1.0, -1.0], [1.0, 2.0]);
+        let mut act = inactive(2);
+        act.vars = vec![2, -1];
+        let (d, lambda) = newton_step(
+            &w,
+            &[0.0, 3.0],
+            &no_rows(2),
+            &[],
+            (&[], &[]),
+            &x,
+            (&xl, &xu),
+            &mut act,
+        )
+        .expect("a step onto the bounds");
+        assert_eq!(d, vec![0.5, -1.0]);
+        assert!(lambda.is_empty());
+    }
+}
