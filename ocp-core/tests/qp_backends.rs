@@ -253,10 +253,11 @@ fn interior_point_method_alone_solves_known_qps() {
 }
 
 #[test]
-fn interior_point_method_leaves_an_infeasible_qp_to_its_fallback() {
+fn interior_point_method_reports_an_infeasible_qp_infeasible() {
     use ocp_core::qp::{IpmQp, QpSolver};
     // d1 + d2 = 5 with both in [0, 1]: no point; the method alone does not
-    // claim a solution, and with its fallback the answer is Infeasible
+    // claim a solution, and the backend's answer (its own verdict, or its
+    // fallback's when it stalls) is Infeasible
     let p = dense_to_csc(2, 2, &[1.0, 0.0, 0.0, 1.0], true);
     let a = dense_to_csc(1, 2, &[1.0, 1.0], false);
     let qp = QpData {

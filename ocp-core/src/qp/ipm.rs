@@ -19,10 +19,10 @@
 //! (Ruiz) before it is solved. When the iterations stall (the conditioning
 //! of the late iterates limits the accuracy of the directions) the best
 //! iterate is returned, as `Inaccurate` if it is close to the tolerances.
-//! A QP it does not solve (stalled far from a solution, infeasible, or a
-//! failed factorization) goes to Clarabel, which decides it; so the SQP
-//! sees Clarabel's verdict on the QPs this method cannot settle, and this
-//! method's (cheaper) answer on the others.
+//! A QP it finds infeasible (the multipliers run away while the primal
+//! residual stalls) is reported so; one it does not settle otherwise
+//! (stalled far from a solution, or a failed factorization) goes to
+//! Clarabel, which decides it.
 
 use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStatus};
 use crate::sparse::Csc;
@@ -369,7 +369,11 @@ impl QpSolver for IpmQp {
 
     fn solve(&mut self, qp: &QpData) -> QpSolution {
         let own = self.solve_own(qp);
-        if own.status.usable() {
+        // its own infeasibility verdict is taken: confirming it cost the
+        // fallback 13-29 iterations (0.1-0.2 s) on each of the first four
+        // QPs from the AUV's clamped cubic, and a wrong verdict costs the SQP
+        // an elastic QP, which has the same answer when the QP is feasible
+        if own.status.usable() || own.status == QpStatus::Infeasible {
             return own;
         }
         let mut other = self.fallback.solve(qp);
