@@ -745,7 +745,11 @@ fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution 
                 QpStatus::Solved
             } else if best.0 <= 1e3 {
                 QpStatus::Inaccurate
-            } else if pres > 1e3 * tol * (1.0 + bn) && zn > 1e6 * (1.0 + qn) {
+            } else if pres > 1e3 * tol * (1.0 + bn) {
+                // stalled far from feasibility: on the AUV's infeasible
+                // QPs this came after 10-13 iterations with multipliers of
+                // 1e4 (Clarabel then took 13-20 to say Infeasible); on a
+                // feasible QP the verdict costs an elastic QP, not the answer
                 QpStatus::Infeasible
             } else {
                 QpStatus::MaxIterations
