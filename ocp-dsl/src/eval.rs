@@ -48,12 +48,129 @@ impl Tape {
         }
     }
 
+    /// Values of the outputs at `npts` points at once: point `k`'s inputs
+    /// are `inputs[k * n_inputs..]`, its outputs go to
+    /// `out[k * n_outputs..]`. Each instruction runs over all the points
+    /// (register `r` of point `k` is `regs[r * npts + k]`), so the
+    /// interpreter's dispatch is paid once per instruction, not per point.
+    /// The values are those of [`Tape::eval_f64`], to the bit.
+    pub fn eval_batch_f64(
+        &self,
+        inputs: &[f64],
+        npts: usize,
+        regs: &mut Vec<f64>,
+        out: &mut [f64],
+    ) {
+        let (ni, no) = (self.n_inputs, self.outputs.len());
+        regs.clear();
+        regs.resize(self.n_regs * npts, 0.0);
+        for &(op, dst) in &self.ops {
+            let d = dst as usize * npts;
+            macro_rules! each {
+                (|$k:ident| $e:expr) => {
+                    for $k in 0..npts {
+                        let v = $e;
+                        regs[d + $k] = v;
+                    }
+                };
+            }
+            let at = |r: u32| r as usize * npts;
+            match op {
+                Op::Input(i) => each!(|k| inputs[k * ni + i as usize]),
+                Op::Const(c) => each!(|_k| c),
+                Op::Un(f, a) => {
+                    let a = at(a);
+                    match f {
+                        UFn::Neg => each!(|k| -regs[a + k]),
+                        // as `un` does it (`-0` stays `-0`)
+                        UFn::Abs => each!(|k| {
+                            let x = regs[a + k];
+                            if x < 0.0 {
+                                -x
+                            } else {
+                                x
+                            }
+                        }),
+                        UFn::Sqrt => each!(|k| regs[a + k].sqrt()),
+                        UFn::Sin => each!(|k| regs[a + k].sin()),
+                        UFn::Cos => each!(|k| regs[a + k].cos()),
+                        _ => each!(|k| un(f, regs[a + k])),
+                    }
+                }
+                Op::Bin(f, a, b) => {
+                    let (a, b) = (at(a), at(b));
+                    match f {
+                        BFn::Add => each!(|k| regs[a + k] + regs[b + k]),
+                        BFn::Sub => each!(|k| regs[a + k] - regs[b + k]),
+                        BFn::Mul => each!(|k| regs[a + k] * regs[b + k]),
+                        BFn::Div => each!(|k| regs[a + k] / regs[b + k]),
+                        _ => each!(|k| bin(f, regs[a + k], regs[b + k])),
+                    }
+                }
+                Op::Powi(a, n) => {
+                    let a = at(a);
+                    match n {
+                        2 => each!(|k| regs[a + k] * regs[a + k]),
+                        -1 => each!(|k| 1.0 / regs[a + k]),
+                        _ => each!(|k| powi_by_squaring(regs[a + k], n)),
+                    }
+                }
+                Op::Powf(a, q) => {
+                    let a = at(a);
+                    each!(|k| regs[a + k].powf(q))
+                }
+                Op::Select(c, a, b) => {
+                    let (c, a, b) = (at(c), at(a), at(b));
+                    each!(|k| if regs[c + k] != 0.0 {
+                        regs[a + k]
+                    } else {
+                        regs[b + k]
+                    })
+                }
+                Op::Interp(t, a) => {
+                    let (kn, v) = &self.tables[t as usize];
+                    let a = at(a);
+                    each!(|k| interp(kn, v, regs[a + k]))
+                }
+            }
+        }
+        for k in 0..npts {
+            for (j, &r) in self.outputs.iter().enumerate() {
+                out[k * no + j] = regs[r as usize * npts + k];
+            }
+        }
+    }
+
     /// Values of the outputs at `inputs`.
     pub fn eval_f64(&self, inputs: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
         self.eval(inputs, regs);
         for (o, &r) in out.iter_mut().zip(&self.outputs) {
             *o = regs[r as usize];
         }
+    }
+}
+
+/// `x^n` by repeated squaring, inline: the same products in the same
+/// order as the runtime's `__powidf2` (which `f64::powi` calls), so the
+/// same value, without the call.
+#[inline]
+fn powi_by_squaring(mut x: f64, n: i32) -> f64 {
+    let mut m = n.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if m & 1 == 1 {
+            r *= x;
+        }
+        m >>= 1;
+        if m == 0 {
+            break;
+        }
+        x *= x;
+    }
+    if n < 0 {
+        1.0 / r
+    } else {
+        r
     }
 }
 
@@ -156,4 +273,31 @@ fn interp<D: Scalar>(knots: &[f64], values: &[f64], x: D) -> D {
     let k = knots.partition_point(|&k| k <= xr).clamp(1, n - 1);
     let slope = (values[k] - values[k - 1]) / (knots[k] - knots[k - 1]);
     (x - knots[k - 1]) * slope + values[k - 1]
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn powers_by_squaring_equal_the_runtime_powi() {
+        for &x in &[
+            0.0,
+            -0.0,
+            1.5,
+            -2.25,
+            1e-3,
+            7.0,
+            1e155,
+            -3e-160,
+            f64::INFINITY,
+            0.1,
+        ] {
+            for n in -9..=9 {
+                let (a, b) = (super::powi_by_squaring(x, n), x.powi(n));
+                assert!(
+                    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                    "{x}^{n}: {a} {b}"
+                );
+            }
+        }
+    }
 }

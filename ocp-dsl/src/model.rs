@@ -298,6 +298,13 @@ impl OcpModel for CompiledModel {
     fn path(&self, z: &[f64], out: &mut [f64]) {
         SCRATCH.with(|s| self.path.eval_f64(z, &mut s.borrow_mut().f, out));
     }
+    fn path_batch(&self, zs: &[f64], out: &mut [f64]) {
+        let npts = zs.len() / self.path.n_inputs.max(1);
+        SCRATCH.with(|s| {
+            self.path
+                .eval_batch_f64(zs, npts, &mut s.borrow_mut().f, out)
+        });
+    }
     fn point_jacobian_pattern(&self) -> &SparsityPattern {
         &self.point.jac
     }

@@ -242,3 +242,64 @@ fn auv_compiled_values_equal_a_hand_written_evaluation() {
         assert_eq!(obj[0], z[9]);
     }
 }
+
+#[test]
+fn path_constraints_at_many_points_equal_one_point_at_a_time_for_every_model() {
+    // the seeder's batched evaluation against `path` (and `point`) at
+    // points in and beyond the bounds, with zeros, negative zeros and
+    // non-finite values mixed in: equal to the bit, NaN where NaN
+    let mut rng = Rng::new(11);
+    // every kind of instruction in path constraints (the model files use few)
+    let ops = "time t in [0, 1];\nstates { x; y; w; }\ncontrols { u; }\n\
+        dynamics { der(x) = u; der(y) = x; der(w) = y; }\n\
+        path {\n\
+          a: if(x < y and w >= 0 or u == 1, sin(x)*cos(y), tan(w) - abs(u)) >= -5;\n\
+          b: min(x, y) + max(w, u) + sign(x - u) + atan2(y, x) + hypot(w, u) <= 9;\n\
+          c: exp(x/10) + log(abs(y) + 1) + log10(abs(w) + 2) + sqrt(abs(u)) >= 0;\n\
+          d: x^-3 + abs(y)^2.5 + abs(w)^u + x^7 + y^-1 + w^2 <= 1e9;\n\
+          e: asin(x/50) + acos(y/50) + atan(w) + sinh(u/10) + cosh(x/10) + tanh(y) >= -9;\n\
+          f: if(x != y and not (u > w), -x, x/y) + if(x <= 0, 1, 2) >= -1e9;\n\
+        }\nminimize integral(u^2);\n";
+    let mut compiled = vec![
+        ocp_dsl::compile_str("wide.ocp", &wide_model(), &[]).unwrap(),
+        ocp_dsl::compile_str("ops.ocp", ops, &[]).unwrap_or_else(|e| panic!("{e}")),
+    ];
+    for f in model_files() {
+        compiled.push(ocp_dsl::compile_file(&f, &[]).unwrap());
+    }
+    let specials = [0.0, -0.0, f64::NAN, f64::INFINITY, -1e300, 1e-300];
+    for c in &compiled {
+        let m = &c.model;
+        let d = m.info().dims();
+        let (ni, np) = (d.point_inputs(), d.n_path);
+        let npts = 37;
+        let zs: Vec<f64> = (0..npts * ni)
+            .map(|k| {
+                if k % 17 == 5 {
+                    specials[(k / 17) % specials.len()]
+                } else {
+                    rng.range(-40.0, 40.0)
+                }
+            })
+            .collect();
+        let mut batch = vec![0.0; npts * np];
+        m.path_batch(&zs, &mut batch);
+        let mut one = vec![0.0; np];
+        let mut all = vec![0.0; d.point_outputs()];
+        for k in 0..npts {
+            let z = &zs[k * ni..(k + 1) * ni];
+            m.path(z, &mut one);
+            m.point(z, &mut all);
+            for p in 0..np {
+                let b = batch[k * np + p];
+                for (what, v) in [("path", one[p]), ("point", all[d.nx + p])] {
+                    assert!(
+                        b.to_bits() == v.to_bits() || (b.is_nan() && v.is_nan()),
+                        "{}: point {k}, constraint {p}: batch {b:e}, {what} {v:e}",
+                        m.info().name
+                    );
+                }
+            }
+        }
+    }
+}

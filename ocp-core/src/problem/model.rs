@@ -30,6 +30,20 @@ pub trait OcpModel: Send + Sync {
         self.point(z, &mut all);
         out.copy_from_slice(&all[nx..nx + out.len()]);
     }
+    /// [`path`](Self::path) at many points: `zs` holds the points one
+    /// after another (`point_inputs` values each), `out` their path
+    /// constraints one point after another. The default calls `path` on
+    /// each point.
+    fn path_batch(&self, zs: &[f64], out: &mut [f64]) {
+        let d = self.info().dims();
+        let (ni, np) = (d.point_inputs(), d.n_path);
+        if ni == 0 {
+            return;
+        }
+        for (z, o) in zs.chunks_exact(ni).zip(out.chunks_exact_mut(np.max(1))) {
+            self.path(z, &mut o[..np]);
+        }
+    }
     fn point_jacobian_pattern(&self) -> &SparsityPattern;
     fn point_jacobian(&self, z: &[f64], values: &mut [f64]);
     fn point_hessian_pattern(&self) -> &SparsityPattern;

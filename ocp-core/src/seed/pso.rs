@@ -342,11 +342,12 @@ pub fn pso_seed<'a>(
         let spline = spline_of(&pts);
         let (smp, len) = spline.sample(samples);
         let length = *len.last().unwrap();
-        let mut z = vec![0.0; d.point_inputs()];
-        let mut out = vec![0.0; np];
+        let ni = d.point_inputs();
+        let mut zs = vec![0.0; ni * smp.len()];
         let mut viol = 0.0;
         for (k, (pos, tan)) in smp.iter().enumerate() {
             let (x, u) = &defaults[k];
+            let z = &mut zs[k * ni..(k + 1) * ni];
             z[..d.nx].copy_from_slice(x);
             for (c, &i) in plane.iter().enumerate() {
                 z[i] = pos[c];
@@ -359,9 +360,14 @@ pub fn pso_seed<'a>(
             z[d.nx..d.nx + d.nu].copy_from_slice(u);
             z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&statics);
             z[d.nx + d.nu + d.ns] = t0 + (tf0 - t0) * k as f64 / samples as f64;
-            model.path(&z, &mut out);
+        }
+        // every sample at once: the tape's dispatch is paid once per
+        // instruction (the seed's CPU time: see `OcpModel::path_batch`)
+        let mut out = vec![0.0; np * smp.len()];
+        model.path_batch(&zs, &mut out);
+        for k in 0..smp.len() {
             for p in 0..np {
-                let g = out[p];
+                let g = out[k * np + p];
                 let c = &info.path[p];
                 let v = if g.is_finite() {
                     (c.lower - g).max(0.0) + (g - c.upper).max(0.0)
