@@ -530,6 +530,10 @@ fn print_summary(
             ", refined {} time(s), stopped: the next mesh would be too large",
             run.history.len() - 1
         ),
+        MeshOutcome::SolveFailed if run.history.len() <= 1 => format!(
+            ", not refined: the solve on the first mesh failed ({})",
+            run.history.last().map(|h| h.status.to_string()).unwrap_or_default()
+        ),
         MeshOutcome::SolveFailed => format!(
             ", refined {} time(s), stopped: the solve on a finer mesh failed ({}), this is the last mesh solved",
             run.history.len() - 1,
