@@ -34,8 +34,14 @@ pub struct PsoSettings {
     pub samples: usize,
     /// Independent swarms; the best path of all is taken (default 4).
     pub swarms: usize,
-    /// A swarm stops after this many iterations without improvement (default 30).
+    /// A swarm stops after this many iterations without improvement (default 30)...
     pub stall: usize,
+    /// ...by more than this fraction of its best fitness (default 1e-3:
+    /// the SQP refines the path, the seed only has to find its corridor;
+    /// on the AUV, rng 1-10, the same basins as with 1e-9 in half the
+    /// time, where 1e-9 ran every swarm to its 200 iterations; 1e-2 put
+    /// half the seeds in worse basins).
+    pub stall_tol: f64,
     /// Print progress to stderr.
     pub print: bool,
 }
@@ -56,6 +62,7 @@ impl Default for PsoSettings {
             samples: 64,
             swarms: 4,
             stall: 30,
+            stall_tol: 1e-3,
             print: false,
         }
     }
@@ -423,11 +430,12 @@ pub fn pso_seed<'a>(
         let mut gbest = pbest[gi].clone();
         let mut gfit = pfit[gi];
         let mut stall = 0;
+        // the best fitness when the stall count was last reset
+        let mut reference = gfit.0;
         for it in 0..settings.iterations {
             let frac = it as f64 / settings.iterations.max(1) as f64;
             let inertia =
                 settings.inertia_start + (settings.inertia_end - settings.inertia_start) * frac;
-            let before = gfit.0;
             for i in 0..n {
                 for k in 0..nvar {
                     let c = k % dim;
@@ -450,7 +458,8 @@ pub fn pso_seed<'a>(
                 }
             }
             // a swarm that has stopped improving is done
-            stall = if gfit.0 < before - 1e-9 * before.abs().max(1.0) {
+            stall = if gfit.0 < reference - settings.stall_tol * reference.abs().max(1.0) {
+                reference = gfit.0;
                 0
             } else {
                 stall + 1
