@@ -82,3 +82,43 @@ fn full_nlp_derivatives_match_finite_differences() {
         let _ = m.info();
     }
 }
+
+#[test]
+fn a_path_constraint_backed_off_on_an_interval_is_tightened_at_its_nodes_only() {
+    // the AUV's obstacles on two intervals of 6 points; the refinement's
+    // back-off of clear[1,1] (constraint 0, gap >= 0) on the second
+    // interval raises the lower bound of its 6 rows there and of no other
+    let m = model("auv.ocp");
+    let bounds = |b: f64| {
+        let mut mesh = Mesh::uniform(2, 6);
+        mesh.intervals[1].backoff = vec![b];
+        let gpm = Gpm::try_new(&m, mesh, &GpmSettings::default()).unwrap();
+        let (cl, cu) = gpm.constraint_bounds();
+        let names: Vec<String> = (0..gpm.m()).map(|i| gpm.constraint_name(i)).collect();
+        (cl.to_vec(), cu.to_vec(), names)
+    };
+    let (cl0, cu0, names) = bounds(0.0);
+    let (cl1, cu1, _) = bounds(0.25);
+    let (cl2, _, _) = bounds(0.5);
+    let changed: Vec<usize> = (0..cl0.len()).filter(|&i| cl1[i] != cl0[i]).collect();
+    assert_eq!(
+        changed.len(),
+        6,
+        "{:?}",
+        changed.iter().map(|&i| &names[i]).collect::<Vec<_>>()
+    );
+    for &i in &changed {
+        assert!(names[i].starts_with("clear[1,1]"), "{}", names[i]);
+        assert_eq!(cl0[i], 0.0);
+        // the scaled bound is the back-off times the row's scale: twice
+        // the back-off, twice the bound
+        assert!(cl1[i] > 0.0 && (cl2[i] / cl1[i] - 2.0).abs() < 1e-12);
+        assert!(cu1[i].is_infinite());
+    }
+    assert_eq!(cu0, cu1);
+    let first_interval = changed
+        .iter()
+        .filter(|&&i| names[i].contains("interval 0"))
+        .count();
+    assert_eq!(first_interval, 0);
+}

@@ -194,8 +194,19 @@ pub fn solve_refined(
         let check = check_mesh(model, &sol.trajectory, 100);
         let e = entry(&sol, &check);
         if print {
+            let backed = sol
+                .mesh
+                .intervals
+                .iter()
+                .filter(|iv| iv.backoff.iter().any(|&b| b > 0.0))
+                .count();
+            let backed = if backed > 0 {
+                format!(" ({backed} backed off)")
+            } else {
+                String::new()
+            };
             eprintln!(
-                "mesh {:>2}: {:>3} intervals {:>4} points  {}  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
+                "mesh {:>2}: {:>3} intervals{backed} {:>4} points  {}  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
                 history.len(),
                 e.intervals,
                 e.points,
@@ -221,7 +232,8 @@ pub fn solve_refined(
         let next = match sol.mesh.refine(
             &check.ode_error,
             &check.control_error,
-            &check.interval_margin,
+            &check.interval_state_margin,
+            &check.interval_path_margin,
             rs,
         ) {
             Ok(m) => m,

@@ -74,7 +74,12 @@ impl VerificationReport {
 /// dense grid and the relative ODE error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeshCheck {
+    /// Smallest margin of any path constraint or state bound.
     pub interval_margin: Vec<f64>,
+    /// Smallest margin of the state bounds.
+    pub interval_state_margin: Vec<f64>,
+    /// `[k][p]`: smallest margin of path constraint `p` on interval `k`.
+    pub interval_path_margin: Vec<Vec<f64>>,
     pub ode_error: Vec<f64>,
     /// See [`control_errors`].
     pub control_error: Vec<f64>,
@@ -89,6 +94,8 @@ pub fn check_mesh(
     let m = dense_margins(model, traj, samples_per_interval);
     MeshCheck {
         interval_margin: m.interval,
+        interval_state_margin: m.interval_state,
+        interval_path_margin: m.interval_path,
         ode_error: ode_errors(model, traj),
         control_error: control_errors(traj),
     }
@@ -161,6 +168,8 @@ struct DenseMargins {
     path: Vec<Margin>,
     worst_bound: Option<Margin>,
     interval: Vec<f64>,
+    interval_state: Vec<f64>,
+    interval_path: Vec<Vec<f64>>,
 }
 
 /// Path constraints and bounds at `spi` samples strictly inside each
@@ -183,8 +192,12 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
         .collect();
     let mut worst_bound: Option<Margin> = None;
     let mut interval = Vec::with_capacity(traj.intervals.len());
+    let mut interval_state = Vec::with_capacity(traj.intervals.len());
+    let mut interval_path = Vec::with_capacity(traj.intervals.len());
     for iv in &traj.intervals {
         let mut worst_here = f64::INFINITY;
+        let mut worst_state = f64::INFINITY;
+        let mut worst_path = vec![f64::INFINITY; info.path.len()];
         for k in 0..spi {
             let frac = iv.start + (iv.end - iv.start) * (k as f64 + 0.5) / spi as f64;
             let t = t0 + span * frac;
@@ -194,6 +207,7 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
             for (p, c) in info.path.iter().enumerate() {
                 let m = margin_of(out[d.nx + p], c.lower, c.upper);
                 worst_here = worst_here.min(m);
+                worst_path[p] = worst_path[p].min(m);
                 if m < path[p].margin {
                     path[p].margin = m;
                     path[p].t = t;
@@ -209,6 +223,7 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
                 let m = margin_of(*val, v.lower, v.upper);
                 if j < d.nx {
                     worst_here = worst_here.min(m);
+                    worst_state = worst_state.min(m);
                 }
                 if worst_bound.as_ref().is_none_or(|w| m < w.margin) {
                     worst_bound = Some(Margin {
@@ -220,11 +235,15 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
             }
         }
         interval.push(worst_here);
+        interval_state.push(worst_state);
+        interval_path.push(worst_path);
     }
     DenseMargins {
         path,
         worst_bound,
         interval,
+        interval_state,
+        interval_path,
     }
 }
 

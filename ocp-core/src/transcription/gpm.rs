@@ -246,9 +246,24 @@ impl<'m> Gpm<'m> {
                 | RowLocation::Quadrature { component, .. } => {
                     row_scale[r] = 1.0 / scale_of(&info.states[component]);
                 }
-                RowLocation::Path { index, .. } => {
-                    cl[r] = info.path[index].lower;
-                    cu[r] = info.path[index].upper;
+                RowLocation::Path {
+                    interval, index, ..
+                } => {
+                    let (lo, hi) = (info.path[index].lower, info.path[index].upper);
+                    // the refinement's back-off (not on equalities)
+                    let b = mesh.intervals[interval]
+                        .backoff
+                        .get(index)
+                        .copied()
+                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi)
+                        .unwrap_or(0.0);
+                    cl[r] = if lo.is_finite() { lo + b } else { lo };
+                    cu[r] = if hi.is_finite() { hi - b } else { hi };
+                    if cl[r] > cu[r] {
+                        // a band narrower than twice the back-off: its middle
+                        let mid = 0.5 * (lo + hi);
+                        (cl[r], cu[r]) = (mid, mid);
+                    }
                 }
                 RowLocation::Boundary(b) => {
                     cl[r] = info.boundary[b].lower;

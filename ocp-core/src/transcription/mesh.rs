@@ -10,6 +10,12 @@ pub struct MeshInterval {
     pub end: f64,
     /// Number of Legendre-Gauss points (the polynomial degree of the state).
     pub points: usize,
+    /// Back-off of each path constraint at this interval's nodes (empty:
+    /// none): the constraint is imposed there as `lower + b <= g <= upper -
+    /// b`, so that its interpolating polynomial clears the true bounds
+    /// between the nodes too. Set by the refinement (see [`Mesh::refine`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub backoff: Vec<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +47,7 @@ impl Mesh {
                         (i + 1) as f64 / k as f64
                     },
                     points,
+                    backoff: Vec::new(),
                 })
                 .collect(),
         }
@@ -72,6 +79,7 @@ impl Mesh {
                     start: breaks[i],
                     end: breaks[i + 1],
                     points: p,
+                    backoff: Vec::new(),
                 })
                 .collect(),
         })
@@ -139,22 +147,33 @@ pub enum RefineStop {
 
 impl Mesh {
     /// The next mesh of the Patterson-Hager-Rao ph strategy, from the
-    /// relative ODE error and the smallest dense-grid margin of each
+    /// relative ODE error and the smallest dense-grid margins of each
     /// interval. An interval with error `e > tol` and `N` points needs
     /// `P = ceil(log(e / tol) / log(N))` more points: it gets them if
     /// `N + P <= max_points` (the solution is smooth there, so the degree
     /// pays), else it is split into `max(2, ceil((N + P) / min_points))`
     /// equal intervals of `min_points` points. An interval whose error is
-    /// small but whose margin is below `-margin_tol` (a constraint crossed
-    /// between the nodes, typically near a corner) or whose control error
-    /// (see `verify::control_errors`) is above `sqrt(tol)` (a corner or
-    /// switch of the control) is halved: near an optimum the objective's
-    /// error is of the order of the square of the control's.
+    /// small but whose state-bound margin is below `-margin_tol` (a bound
+    /// crossed between the nodes) or whose control error (see
+    /// `verify::control_errors`) is above `sqrt(tol)` (a corner or switch
+    /// of the control) is halved: near an optimum the objective's error is
+    /// of the order of the square of the control's. An accurate interval
+    /// where a path constraint's polynomial crosses its bound between the
+    /// nodes by `v > margin_tol` keeps its mesh and backs that constraint
+    /// off at its nodes by `1.5 v` more (`MeshInterval::backoff`): halving
+    /// shrinks such a crossing only slowly where the solution rides along
+    /// the constraint (the AUV's hull corners along an obstacle: -1.2e-3,
+    /// -8.5e-4, -3.6e-4 over three halvings and 1600 points), and the
+    /// back-off clears it at the price of that margin at the nodes.
+    ///
+    /// `margins` are the smallest margins of the state bounds per interval,
+    /// `path_margins[k][p]` that of path constraint `p` on interval `k`.
     pub fn refine(
         &self,
         errors: &[f64],
         control_errors: &[f64],
         margins: &[f64],
+        path_margins: &[Vec<f64>],
         s: &RefineSettings,
     ) -> Result<Mesh, RefineStop> {
         let mut out = Vec::new();
@@ -163,6 +182,9 @@ impl Mesh {
             let e = errors.get(k).copied().unwrap_or(0.0);
             let crossed = margins.get(k).is_some_and(|&m| m < -s.margin_tol)
                 || control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
+            let path_crossed = path_margins
+                .get(k)
+                .is_some_and(|pm| pm.iter().any(|&m| m < -s.margin_tol));
             let n = iv.points;
             let split = |parts: usize, points: usize, out: &mut Vec<MeshInterval>| {
                 let h = (iv.end - iv.start) / parts as f64;
@@ -175,6 +197,7 @@ impl Mesh {
                             iv.start + h * (p + 1) as f64
                         },
                         points,
+                        backoff: iv.backoff.clone(),
                     });
                 }
             };
@@ -197,6 +220,20 @@ impl Mesh {
             } else if crossed {
                 changed = true;
                 split(2, n.div_ceil(2).max(s.min_points.max(1)), &mut out);
+            } else if path_crossed {
+                changed = true;
+                let pm = &path_margins[k];
+                let mut b = iv.backoff.clone();
+                b.resize(pm.len(), 0.0);
+                for (bp, &m) in b.iter_mut().zip(pm) {
+                    if m < -s.margin_tol && m.is_finite() {
+                        *bp += 1.5 * -m;
+                    }
+                }
+                out.push(MeshInterval {
+                    backoff: b,
+                    ..iv.clone()
+                });
             } else {
                 out.push(iv.clone());
             }
@@ -224,7 +261,7 @@ mod tests {
         // interval 1: e = 1e-2 with N = 10 needs P = 4 -> 14 > 12 -> split into 4 of 4;
         // interval 2: accurate but crossed -> halved with 4 points each
         let r = m
-            .refine(&[1e-4, 1e-2, 1e-8], &[0.0; 3], &[0.0, 0.0, -1e-3], &s)
+            .refine(&[1e-4, 1e-2, 1e-8], &[0.0; 3], &[0.0, 0.0, -1e-3], &[], &s)
             .unwrap();
         r.validate().unwrap();
         let pts: Vec<usize> = r.intervals.iter().map(|i| i.points).collect();
@@ -232,8 +269,55 @@ mod tests {
         let breaks: Vec<f64> = r.intervals.iter().map(|i| i.start).collect();
         assert_eq!(breaks, vec![0.0, 0.25, 0.3125, 0.375, 0.4375, 0.5, 0.75]);
         assert_eq!(
-            m.refine(&[1e-8; 3], &[1e-8; 3], &[0.0; 3], &s),
+            m.refine(&[1e-8; 3], &[1e-8; 3], &[0.0; 3], &[], &s),
             Err(RefineStop::Converged)
         );
+    }
+
+    #[test]
+    fn refine_backs_off_a_path_constraint_crossed_on_an_accurate_interval() {
+        let mut m = Mesh::try_new(&[0.0, 0.5, 1.0], &[6, 6]).unwrap();
+        m.intervals[1].backoff = vec![0.0, 1e-3];
+        let s = RefineSettings::default();
+        // interval 0: constraint 0 crossed by 2e-3, constraint 1 clear;
+        // interval 1: constraint 1 crossed by 4e-4 on top of its 1e-3;
+        // every ODE error small: the mesh stays, the back-offs grow by 1.5 v
+        let r = m
+            .refine(
+                &[1e-8; 2],
+                &[0.0; 2],
+                &[0.0; 2],
+                &[vec![-2e-3, 0.5], vec![1.0, -4e-4]],
+                &s,
+            )
+            .unwrap();
+        assert_eq!(r.intervals.len(), 2);
+        assert_eq!((r.intervals[0].points, r.intervals[1].points), (6, 6));
+        assert_eq!(r.intervals[0].backoff, vec![3e-3, 0.0]);
+        assert!((r.intervals[1].backoff[1] - 1.6e-3).abs() < 1e-15);
+        assert_eq!(r.intervals[1].backoff[0], 0.0);
+        // a crossing within margin_tol is accepted
+        assert_eq!(
+            r.refine(
+                &[1e-8; 2],
+                &[0.0; 2],
+                &[0.0; 2],
+                &[vec![-5e-7, 0.5], vec![1.0, 0.0]],
+                &s
+            ),
+            Err(RefineStop::Converged)
+        );
+        // an inaccurate interval is refined, its pieces keep the back-off
+        let r2 = r
+            .refine(
+                &[1e-3, 1e-8],
+                &[0.0; 2],
+                &[0.0; 2],
+                &[vec![-2e-3, 0.5], vec![1.0, 0.0]],
+                &s,
+            )
+            .unwrap();
+        assert!(r2.intervals.len() > 2 || r2.intervals[0].points > 6);
+        assert_eq!(r2.intervals[0].backoff, vec![3e-3, 0.0]);
     }
 }
