@@ -122,3 +122,40 @@ fn a_path_constraint_backed_off_on_an_interval_is_tightened_at_its_nodes_only() 
         .count();
     assert_eq!(first_interval, 0);
 }
+
+#[test]
+fn a_state_backed_off_on_an_interval_has_tighter_bounds_at_its_nodes_only() {
+    // rz in [-pi/6, pi/6] backed off by 0.1 on the first of two intervals:
+    // its variables there (not the fixed initial one) get [-pi/6 + 0.1,
+    // pi/6 - 0.1] (scaled alike), every other variable keeps its bounds
+    let m = model("auv.ocp");
+    let bounds = |b: f64| {
+        let mut mesh = Mesh::uniform(2, 6);
+        mesh.intervals[0].state_backoff = vec![0.0, 0.0, 0.0, 0.0, 0.0, b];
+        let gpm = Gpm::try_new(&m, mesh, &GpmSettings::default()).unwrap();
+        let (xl, xu) = gpm.variable_bounds();
+        let names: Vec<String> = (0..gpm.n()).map(|j| gpm.variable_name(j)).collect();
+        (xl.to_vec(), xu.to_vec(), names)
+    };
+    let (xl0, xu0, names) = bounds(0.0);
+    let (xl1, xu1, _) = bounds(0.1);
+    let changed: Vec<usize> = (0..xl0.len()).filter(|&j| xl1[j] != xl0[j]).collect();
+    let hi_changed: Vec<usize> = (0..xu0.len()).filter(|&j| xu1[j] != xu0[j]).collect();
+    assert_eq!(changed, hi_changed);
+    // 6 LG points and the interval's start, less the fixed initial state
+    assert_eq!(
+        changed.len(),
+        6,
+        "{:?}",
+        changed.iter().map(|&j| &names[j]).collect::<Vec<_>>()
+    );
+    let pi6 = std::f64::consts::PI / 6.0;
+    for &j in &changed {
+        assert!(names[j].starts_with("rz"), "{}", names[j]);
+        // scaled by the same factor as the unchanged bound
+        let s = xu0[j] / pi6;
+        assert!(
+            (xl1[j] - (-pi6 + 0.1) * s).abs() < 1e-12 && (xu1[j] - (pi6 - 0.1) * s).abs() < 1e-12
+        );
+    }
+}

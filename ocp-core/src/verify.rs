@@ -76,8 +76,8 @@ impl VerificationReport {
 pub struct MeshCheck {
     /// Smallest margin of any path constraint or state bound.
     pub interval_margin: Vec<f64>,
-    /// Smallest margin of the state bounds.
-    pub interval_state_margin: Vec<f64>,
+    /// `[k][c]`: smallest margin of state `c`'s bounds on interval `k`.
+    pub interval_state_margin: Vec<Vec<f64>>,
     /// `[k][p]`: smallest margin of path constraint `p` on interval `k`.
     pub interval_path_margin: Vec<Vec<f64>>,
     pub ode_error: Vec<f64>,
@@ -168,7 +168,7 @@ struct DenseMargins {
     path: Vec<Margin>,
     worst_bound: Option<Margin>,
     interval: Vec<f64>,
-    interval_state: Vec<f64>,
+    interval_state: Vec<Vec<f64>>,
     interval_path: Vec<Vec<f64>>,
 }
 
@@ -196,7 +196,7 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
     let mut interval_path = Vec::with_capacity(traj.intervals.len());
     for iv in &traj.intervals {
         let mut worst_here = f64::INFINITY;
-        let mut worst_state = f64::INFINITY;
+        let mut worst_state = vec![f64::INFINITY; d.nx];
         let mut worst_path = vec![f64::INFINITY; info.path.len()];
         for k in 0..spi {
             let frac = iv.start + (iv.end - iv.start) * (k as f64 + 0.5) / spi as f64;
@@ -223,7 +223,7 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
                 let m = margin_of(*val, v.lower, v.upper);
                 if j < d.nx {
                     worst_here = worst_here.min(m);
-                    worst_state = worst_state.min(m);
+                    worst_state[j] = worst_state[j].min(m);
                 }
                 if worst_bound.as_ref().is_none_or(|w| m < w.margin) {
                     worst_bound = Some(Margin {

@@ -206,11 +206,21 @@ impl<'m> Gpm<'m> {
                 } => {
                     let v = &info.states[component];
                     let (mut lo, mut hi) = (v.lower, v.upper);
-                    if interval == 0 && node == 0 {
-                        if let Some(f) = info.initial_fixed[component] {
-                            lo = f;
-                            hi = f;
-                        }
+                    let fixed =
+                        interval == 0 && node == 0 && info.initial_fixed[component].is_some();
+                    // the refinement's back-off
+                    let b = mesh.intervals[interval]
+                        .state_backoff
+                        .get(component)
+                        .copied()
+                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi && !fixed)
+                        .unwrap_or(0.0);
+                    if b > 0.0 {
+                        (lo, hi) = backed_off(lo, hi, b);
+                    }
+                    if let (true, Some(f)) = (fixed, info.initial_fixed[component]) {
+                        lo = f;
+                        hi = f;
                     }
                     (lo, hi, scale_of(v))
                 }
@@ -257,13 +267,11 @@ impl<'m> Gpm<'m> {
                         .copied()
                         .filter(|b| b.is_finite() && *b > 0.0 && lo < hi)
                         .unwrap_or(0.0);
-                    cl[r] = if lo.is_finite() { lo + b } else { lo };
-                    cu[r] = if hi.is_finite() { hi - b } else { hi };
-                    if cl[r] > cu[r] {
-                        // a band narrower than twice the back-off: its middle
-                        let mid = 0.5 * (lo + hi);
-                        (cl[r], cu[r]) = (mid, mid);
-                    }
+                    (cl[r], cu[r]) = if b > 0.0 {
+                        backed_off(lo, hi, b)
+                    } else {
+                        (lo, hi)
+                    };
                 }
                 RowLocation::Boundary(b) => {
                     cl[r] = info.boundary[b].lower;
@@ -935,6 +943,19 @@ impl<'m> Gpm<'m> {
 
     fn node_of_row(&self, k: usize, i: usize) -> Option<&Node> {
         self.nodes.iter().find(|n| n.k == k && n.i == i)
+    }
+}
+
+/// `[lo + b, hi - b]` (an infinite side stays), or the middle of a band
+/// narrower than `2 b`.
+fn backed_off(lo: f64, hi: f64, b: f64) -> (f64, f64) {
+    let l = if lo.is_finite() { lo + b } else { lo };
+    let h = if hi.is_finite() { hi - b } else { hi };
+    if l > h {
+        let mid = 0.5 * (lo + hi);
+        (mid, mid)
+    } else {
+        (l, h)
     }
 }
 

@@ -16,7 +16,23 @@ pub struct MeshInterval {
     /// between the nodes too. Set by the refinement (see [`Mesh::refine`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub backoff: Vec<f64>,
+    /// The same for each state's bounds at this interval's nodes (not on a
+    /// fixed initial state).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub state_backoff: Vec<f64>,
+    /// How many times this interval's ancestors were halved for a
+    /// crossing between the nodes (a back-off comes after one).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub halvings: u32,
 }
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
+}
+
+/// Halvings of an interval for a crossing between its nodes before its
+/// constraints are backed off instead.
+const BACKOFF_AFTER: u32 = 1;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mesh {
@@ -48,6 +64,8 @@ impl Mesh {
                     },
                     points,
                     backoff: Vec::new(),
+                    state_backoff: Vec::new(),
+                    halvings: 0,
                 })
                 .collect(),
         }
@@ -80,6 +98,8 @@ impl Mesh {
                     end: breaks[i + 1],
                     points: p,
                     backoff: Vec::new(),
+                    state_backoff: Vec::new(),
+                    halvings: 0,
                 })
                 .collect(),
         })
@@ -153,54 +173,70 @@ impl Mesh {
     /// `N + P <= max_points` (the solution is smooth there, so the degree
     /// pays), else it is split into `max(2, ceil((N + P) / min_points))`
     /// equal intervals of `min_points` points. An interval whose error is
-    /// small but whose state-bound margin is below `-margin_tol` (a bound
-    /// crossed between the nodes) or whose control error (see
-    /// `verify::control_errors`) is above `sqrt(tol)` (a corner or switch
-    /// of the control) is halved: near an optimum the objective's error is
-    /// of the order of the square of the control's. An accurate interval
-    /// where a path constraint's polynomial crosses its bound between the
-    /// nodes by `v > margin_tol` keeps its mesh and backs that constraint
-    /// off at its nodes by `1.5 v` more (`MeshInterval::backoff`): halving
+    /// small but whose control error (see `verify::control_errors`) is
+    /// above `sqrt(tol)` (a corner or switch of the control) is halved:
+    /// near an optimum the objective's error is of the order of the square
+    /// of the control's. An accurate interval where a path constraint's or
+    /// a state's polynomial crosses its bound between the nodes by `v >
+    /// margin_tol` is halved too, once; after that it keeps its mesh and
+    /// backs that constraint or state off at its nodes by `1.5 v` more
+    /// (`MeshInterval::backoff`, `MeshInterval::state_backoff`). Halving
+    /// clears a crossing at a corner quickly (the Bryson-Denham junctions;
+    /// backed off at once, its J moved 1.3e-4 from 4), but
     /// shrinks such a crossing only slowly where the solution rides along
     /// the constraint (the AUV's hull corners along an obstacle: -1.2e-3,
     /// -8.5e-4, -3.6e-4 over three halvings and 1600 points), and the
     /// back-off clears it at the price of that margin at the nodes.
     ///
-    /// `margins` are the smallest margins of the state bounds per interval,
-    /// `path_margins[k][p]` that of path constraint `p` on interval `k`.
+    /// `state_margins[k][c]` is the smallest margin of state `c`'s bounds on
+    /// interval `k`, `path_margins[k][p]` that of path constraint `p`.
     pub fn refine(
         &self,
         errors: &[f64],
         control_errors: &[f64],
-        margins: &[f64],
+        state_margins: &[Vec<f64>],
         path_margins: &[Vec<f64>],
         s: &RefineSettings,
     ) -> Result<Mesh, RefineStop> {
         let mut out = Vec::new();
         let mut changed = false;
+        let any_crossed =
+            |m: Option<&Vec<f64>>| m.is_some_and(|m| m.iter().any(|&v| v < -s.margin_tol));
+        // the back-offs grown by 1.5 times each crossing
+        let grown = |old: &[f64], m: &[f64]| {
+            let mut b = old.to_vec();
+            b.resize(m.len(), 0.0);
+            for (bp, &v) in b.iter_mut().zip(m) {
+                if v < -s.margin_tol && v.is_finite() {
+                    *bp += 1.5 * -v;
+                }
+            }
+            b
+        };
         for (k, iv) in self.intervals.iter().enumerate() {
             let e = errors.get(k).copied().unwrap_or(0.0);
-            let crossed = margins.get(k).is_some_and(|&m| m < -s.margin_tol)
-                || control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
-            let path_crossed = path_margins
-                .get(k)
-                .is_some_and(|pm| pm.iter().any(|&m| m < -s.margin_tol));
+            let crossed = control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
+            let path_crossed = any_crossed(path_margins.get(k));
+            let state_crossed = any_crossed(state_margins.get(k));
             let n = iv.points;
-            let split = |parts: usize, points: usize, out: &mut Vec<MeshInterval>| {
-                let h = (iv.end - iv.start) / parts as f64;
-                for p in 0..parts {
-                    out.push(MeshInterval {
-                        start: iv.start + h * p as f64,
-                        end: if p + 1 == parts {
-                            iv.end
-                        } else {
-                            iv.start + h * (p + 1) as f64
-                        },
-                        points,
-                        backoff: iv.backoff.clone(),
-                    });
-                }
-            };
+            let split =
+                |parts: usize, points: usize, halvings: u32, out: &mut Vec<MeshInterval>| {
+                    let h = (iv.end - iv.start) / parts as f64;
+                    for p in 0..parts {
+                        out.push(MeshInterval {
+                            start: iv.start + h * p as f64,
+                            end: if p + 1 == parts {
+                                iv.end
+                            } else {
+                                iv.start + h * (p + 1) as f64
+                            },
+                            points,
+                            backoff: iv.backoff.clone(),
+                            state_backoff: iv.state_backoff.clone(),
+                            halvings,
+                        });
+                    }
+                };
             if e > s.tol || !e.is_finite() {
                 changed = true;
                 let p = if e.is_finite() && n > 1 {
@@ -215,25 +251,22 @@ impl Mesh {
                     });
                 } else {
                     let parts = (n + p).div_ceil(s.min_points.max(1)).clamp(2, 64);
-                    split(parts, s.min_points.max(1), &mut out);
+                    split(parts, s.min_points.max(1), iv.halvings, &mut out);
                 }
-            } else if crossed {
+            } else if crossed || ((path_crossed || state_crossed) && iv.halvings < BACKOFF_AFTER) {
                 changed = true;
-                split(2, n.div_ceil(2).max(s.min_points.max(1)), &mut out);
-            } else if path_crossed {
+                let h = iv.halvings + u32::from(path_crossed || state_crossed);
+                split(2, n.div_ceil(2).max(s.min_points.max(1)), h, &mut out);
+            } else if path_crossed || state_crossed {
                 changed = true;
-                let pm = &path_margins[k];
-                let mut b = iv.backoff.clone();
-                b.resize(pm.len(), 0.0);
-                for (bp, &m) in b.iter_mut().zip(pm) {
-                    if m < -s.margin_tol && m.is_finite() {
-                        *bp += 1.5 * -m;
-                    }
+                let mut next = iv.clone();
+                if path_crossed {
+                    next.backoff = grown(&iv.backoff, &path_margins[k]);
                 }
-                out.push(MeshInterval {
-                    backoff: b,
-                    ..iv.clone()
-                });
+                if state_crossed {
+                    next.state_backoff = grown(&iv.state_backoff, &state_margins[k]);
+                }
+                out.push(next);
             } else {
                 out.push(iv.clone());
             }
@@ -259,9 +292,9 @@ mod tests {
         let s = RefineSettings::default();
         // interval 0: e = 1e-4 with N = 4 needs P = ceil(log(100)/log(4)) = 4 -> 8 points;
         // interval 1: e = 1e-2 with N = 10 needs P = 4 -> 14 > 12 -> split into 4 of 4;
-        // interval 2: accurate but crossed -> halved with 4 points each
+        // interval 2: accurate but its control has a corner -> halved with 4 points each
         let r = m
-            .refine(&[1e-4, 1e-2, 1e-8], &[0.0; 3], &[0.0, 0.0, -1e-3], &[], &s)
+            .refine(&[1e-4, 1e-2, 1e-8], &[0.0, 0.0, 1.0], &[], &[], &s)
             .unwrap();
         r.validate().unwrap();
         let pts: Vec<usize> = r.intervals.iter().map(|i| i.points).collect();
@@ -269,7 +302,7 @@ mod tests {
         let breaks: Vec<f64> = r.intervals.iter().map(|i| i.start).collect();
         assert_eq!(breaks, vec![0.0, 0.25, 0.3125, 0.375, 0.4375, 0.5, 0.75]);
         assert_eq!(
-            m.refine(&[1e-8; 3], &[1e-8; 3], &[0.0; 3], &[], &s),
+            m.refine(&[1e-8; 3], &[1e-8; 3], &[], &[], &s),
             Err(RefineStop::Converged)
         );
     }
@@ -277,6 +310,21 @@ mod tests {
     #[test]
     fn refine_backs_off_a_path_constraint_crossed_on_an_accurate_interval() {
         let mut m = Mesh::try_new(&[0.0, 0.5, 1.0], &[6, 6]).unwrap();
+        // crossings on fresh intervals are halved
+        let h = m
+            .refine(
+                &[1e-8; 2],
+                &[0.0; 2],
+                &[],
+                &[vec![-2e-3, 0.5], vec![1.0, 1.0]],
+                &RefineSettings::default(),
+            )
+            .unwrap();
+        assert_eq!(h.intervals.len(), 3);
+        assert_eq!((h.intervals[0].halvings, h.intervals[2].halvings), (1, 0));
+        // after a halving the constraints are backed off
+        m.intervals[0].halvings = 1;
+        m.intervals[1].halvings = 1;
         m.intervals[1].backoff = vec![0.0, 1e-3];
         let s = RefineSettings::default();
         // interval 0: constraint 0 crossed by 2e-3, constraint 1 clear;
@@ -286,7 +334,7 @@ mod tests {
             .refine(
                 &[1e-8; 2],
                 &[0.0; 2],
-                &[0.0; 2],
+                &[vec![0.1], vec![-1e-4]],
                 &[vec![-2e-3, 0.5], vec![1.0, -4e-4]],
                 &s,
             )
@@ -296,12 +344,15 @@ mod tests {
         assert_eq!(r.intervals[0].backoff, vec![3e-3, 0.0]);
         assert!((r.intervals[1].backoff[1] - 1.6e-3).abs() < 1e-15);
         assert_eq!(r.intervals[1].backoff[0], 0.0);
+        // the state crossed by 1e-4 on interval 1 too
+        assert!(r.intervals[0].state_backoff.is_empty());
+        assert!((r.intervals[1].state_backoff[0] - 1.5e-4).abs() < 1e-18);
         // a crossing within margin_tol is accepted
         assert_eq!(
             r.refine(
                 &[1e-8; 2],
                 &[0.0; 2],
-                &[0.0; 2],
+                &[],
                 &[vec![-5e-7, 0.5], vec![1.0, 0.0]],
                 &s
             ),
@@ -312,7 +363,7 @@ mod tests {
             .refine(
                 &[1e-3, 1e-8],
                 &[0.0; 2],
-                &[0.0; 2],
+                &[],
                 &[vec![-2e-3, 0.5], vec![1.0, 0.0]],
                 &s,
             )
