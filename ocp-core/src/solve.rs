@@ -198,7 +198,7 @@ pub fn solve_refined(
                 .mesh
                 .intervals
                 .iter()
-                .filter(|iv| iv.backoff.iter().any(|&b| b > 0.0))
+                .filter(|iv| iv.backoff.iter().chain(&iv.state_backoff).any(|&b| b > 0.0))
                 .count();
             let backed = if backed > 0 {
                 format!(" ({backed} backed off)")

@@ -55,8 +55,8 @@ fn violation(c: &[f64], cl: &[f64], cu: &[f64]) -> (f64, f64) {
 }
 
 /// Most differences between two consecutive QPs' active sets for the
-/// local phase to be tried (the accepted Newton steps of the AUV and the
-/// validation models came with 0 to 3).
+/// local phase to be tried (the accepted Newton steps of the AUV from its
+/// three guesses came with 0 to 3).
 const SETTLED_CHANGES: usize = 3;
 /// Rounds of active-set changes in one Newton attempt, and the most
 /// changes in all: beyond them the attempt is given up.
@@ -477,8 +477,8 @@ pub fn solve(
             (Some(a), Some(p)) => a.differences(p) <= SETTLED_CHANGES,
             _ => false,
         };
-        if try_newton && settled && !tiny {
-            let mut act = qp_act.clone().expect("settled implies an active set");
+        if let (true, Some(qa)) = (try_newton && settled && !tiny, &qp_act) {
+            let mut act = qa.clone();
             // a few rounds of active-set changes, then the step or nothing
             let mut step = None;
             for _ in 0..NEWTON_ROUNDS {

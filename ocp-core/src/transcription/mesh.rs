@@ -184,9 +184,10 @@ impl Mesh {
     /// clears a crossing at a corner quickly (the Bryson-Denham junctions;
     /// backed off at once, its J moved 1.3e-4 from 4), but
     /// shrinks such a crossing only slowly where the solution rides along
-    /// the constraint (the AUV's hull corners along an obstacle: -1.2e-3,
-    /// -8.5e-4, -3.6e-4 over three halvings and 1600 points), and the
-    /// back-off clears it at the price of that margin at the nodes.
+    /// the constraint (the AUV's hull corners along an obstacle, halving
+    /// alone: the smallest margin -1.2e-3, -8.5e-4, -3.6e-4 on meshes of
+    /// 852, 1401 and 1594 points), and the back-off clears it at the price
+    /// of that margin at the nodes.
     ///
     /// `state_margins[k][c]` is the smallest margin of state `c`'s bounds on
     /// interval `k`, `path_margins[k][p]` that of path constraint `p`.
