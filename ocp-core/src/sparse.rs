@@ -3,6 +3,12 @@
 
 use std::collections::HashMap;
 
+/// The largest absolute entry of `v` (0 for an empty one; NaN is ignored,
+/// as `f64::max` does).
+pub fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, x| a.max(x.abs()))
+}
+
 /// A CSC matrix.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Csc {

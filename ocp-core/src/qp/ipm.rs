@@ -25,7 +25,7 @@
 //! Clarabel, which decides it.
 
 use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStatus};
-use crate::sparse::Csc;
+use crate::sparse::{norm_inf, Csc};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -345,10 +345,6 @@ struct SideOf {
     var: bool,
     sign: f64,
     b: f64,
-}
-
-fn norm_inf(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |a, x| a.max(x.abs()))
 }
 
 /// Largest step in (0, 1] keeping `x + a dx >= 0`.

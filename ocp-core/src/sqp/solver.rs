@@ -9,7 +9,7 @@ use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
 use crate::qp::{QpData, QpSolver};
-use crate::sparse::{Assembler, Csc};
+use crate::sparse::{norm_inf, Assembler, Csc};
 use std::io::Write;
 use std::time::Instant;
 
@@ -62,10 +62,6 @@ const SETTLED_CHANGES: usize = 3;
 /// changes in all: beyond them the attempt is given up.
 const NEWTON_ROUNDS: usize = 6;
 const NEWTON_CHANGES: usize = 8;
-
-fn norm_inf(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |a, x| a.max(x.abs()))
-}
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
