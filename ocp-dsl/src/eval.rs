@@ -82,15 +82,8 @@ impl Tape {
                     let a = at(a);
                     match f {
                         UFn::Neg => each!(|k| -regs[a + k]),
-                        // as `un` does it (`-0` stays `-0`)
-                        UFn::Abs => each!(|k| {
-                            let x = regs[a + k];
-                            if x < 0.0 {
-                                -x
-                            } else {
-                                x
-                            }
-                        }),
+                        // `un`'s own rule (`-0` stays `-0`), its match folded away
+                        UFn::Abs => each!(|k| un(UFn::Abs, regs[a + k])),
                         UFn::Sqrt => each!(|k| regs[a + k].sqrt()),
                         UFn::Sin => each!(|k| regs[a + k].sin()),
                         UFn::Cos => each!(|k| regs[a + k].cos()),
