@@ -206,21 +206,23 @@ impl<'m> Gpm<'m> {
                 } => {
                     let v = &info.states[component];
                     let (mut lo, mut hi) = (v.lower, v.upper);
-                    let fixed =
-                        interval == 0 && node == 0 && info.initial_fixed[component].is_some();
+                    // a fixed initial state keeps its value, with no back-off
+                    let fixed = if interval == 0 && node == 0 {
+                        info.initial_fixed[component]
+                    } else {
+                        None
+                    };
                     // the refinement's back-off
                     let b = mesh.intervals[interval]
                         .state_backoff
                         .get(component)
                         .copied()
-                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi && !fixed)
+                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi)
                         .unwrap_or(0.0);
-                    if b > 0.0 {
+                    if let Some(f) = fixed {
+                        (lo, hi) = (f, f);
+                    } else if b > 0.0 {
                         (lo, hi) = backed_off(lo, hi, b);
-                    }
-                    if let (true, Some(f)) = (fixed, info.initial_fixed[component]) {
-                        lo = f;
-                        hi = f;
                     }
                     (lo, hi, scale_of(v))
                 }

@@ -216,7 +216,7 @@ impl Mesh {
         };
         for (k, iv) in self.intervals.iter().enumerate() {
             let e = errors.get(k).copied().unwrap_or(0.0);
-            let crossed = control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
+            let corner = control_errors.get(k).is_some_and(|&e| e > s.tol.sqrt());
             let path_crossed = any_crossed(path_margins.get(k));
             let state_crossed = any_crossed(state_margins.get(k));
             let n = iv.points;
@@ -245,7 +245,7 @@ impl Mesh {
                 } else {
                     s.max_points
                 };
-                if n + p <= s.max_points && !crossed {
+                if n + p <= s.max_points && !corner {
                     out.push(MeshInterval {
                         points: n + p,
                         ..iv.clone()
@@ -254,7 +254,7 @@ impl Mesh {
                     let parts = (n + p).div_ceil(s.min_points.max(1)).clamp(2, 64);
                     split(parts, s.min_points.max(1), iv.halvings, &mut out);
                 }
-            } else if crossed || ((path_crossed || state_crossed) && iv.halvings < BACKOFF_AFTER) {
+            } else if corner || ((path_crossed || state_crossed) && iv.halvings < BACKOFF_AFTER) {
                 changed = true;
                 let h = iv.halvings + u32::from(path_crossed || state_crossed);
                 split(2, n.div_ceil(2).max(s.min_points.max(1)), h, &mut out);
