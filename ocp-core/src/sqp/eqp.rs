@@ -513,31 +513,14 @@ mod tests {
         let w = diag(&[2.0, 2.0]);
         let g = [-4.0, -2.0];
         let (x, xl, xu) = ([0.0, 0.0], [-10.0, -10.0], [1.0, 10.0]);
+        let jac = no_rows(2);
+        let round =
+            |act: &mut ActiveSet| newton_step(&w, &g, &jac, &[], (&[], &[]), &x, (&xl, &xu), act);
         let mut act = inactive(2);
-        let r = newton_step(
-            &w,
-            &g,
-            &no_rows(2),
-            &[],
-            (&[], &[]),
-            &x,
-            (&xl, &xu),
-            &mut act,
-        );
-        assert!(matches!(r, Err(true)));
+        assert!(matches!(round(&mut act), Err(true)));
         assert_eq!(act.vars, vec![1, 0]);
         assert!(act.pinned_vars[0] && act.changes == 1);
-        let (d, _) = newton_step(
-            &w,
-            &g,
-            &no_rows(2),
-            &[],
-            (&[], &[]),
-            &x,
-            (&xl, &xu),
-            &mut act,
-        )
-        .expect("the second round settles");
+        let (d, _) = round(&mut act).expect("the second round settles");
         assert!((d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-9);
     }
 
