@@ -200,6 +200,35 @@ fn verification_of_the_brachistochrone_matches_the_closed_form() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("does not match the model"), "{err}");
+    // a tampered file is refused with what is wrong and where
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
+    let tampered = dir.join("tampered.json");
+    type Tamper = fn(&mut serde_json::Value);
+    let cases: [(&str, Tamper); 4] = [
+        ("the horizon [0, -5]", |t| t["tf"] = (-5.0).into()),
+        ("interval 1, state row 2: 3 finite values expected", |t| {
+            t["intervals"][0]["states"][1] = serde_json::json!([0.0])
+        }),
+        ("tau must be -1 then increasing", |t| {
+            t["intervals"][0]["tau"][2] = (-0.99999).into()
+        }),
+        ("interval 1 has 41 tau values, 40 state rows", |t| {
+            t["intervals"][0]["states"].as_array_mut().unwrap().pop();
+        }),
+    ];
+    for (expect, tamper) in cases {
+        let mut j = saved.clone();
+        tamper(&mut j["trajectory"]);
+        std::fs::write(&tampered, j.to_string()).unwrap();
+        let (code, _, err) = ocp(&[
+            "verify",
+            tampered.to_str().unwrap(),
+            "models/brachistochrone.ocp",
+        ]);
+        assert_eq!(code, 2, "{expect}: {err}");
+        assert!(err.contains(expect), "expected '{expect}', got {err}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

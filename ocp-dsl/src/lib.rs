@@ -77,6 +77,8 @@ pub fn compile_str(
     text: &str,
     overrides: &[(String, f64)],
 ) -> Result<Compiled, DslError> {
+    // a byte-order mark (some Windows editors write one) is not text
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let source = SourceFile::new(name, text);
     if text.len() > MAX_FILE_BYTES {
         let d = Diagnostic::error(

@@ -76,6 +76,11 @@ pub const KEYWORDS: &[&str] = &[
 /// rejected up front so that no input can exhaust the stack.
 const MAX_NESTING: usize = 200;
 
+/// Most terms and operators in one expression: a chain `a + b + ...` nests
+/// one level per operator in the syntax tree, and the passes after the
+/// parser walk that tree recursively.
+pub const MAX_EXPR_SIZE: usize = 10_000;
+
 fn pratt() -> &'static PrattParser<Rule> {
     static P: OnceLock<PrattParser<Rule>> = OnceLock::new();
     P.get_or_init(|| {
@@ -102,6 +107,9 @@ pub fn parse_file(text: &str) -> Result<File, Box<Diagnostic>> {
     match OcpParser::parse(Rule::file, text) {
         Ok(mut pairs) => {
             let file = pairs.next().expect("file rule");
+            if let Some(d) = check_size(&file) {
+                return Err(Box::new(d));
+            }
             Ok(build_file(file))
         }
         Err(e) => Err(Box::new(syntax_error(text, e))),
@@ -116,6 +124,9 @@ pub fn parse_expr(text: &str) -> Result<Expr, Box<Diagnostic>> {
     match OcpParser::parse(Rule::expr, text) {
         Ok(mut pairs) => {
             let p = pairs.next().expect("expr rule");
+            if let Some(d) = check_size(&p) {
+                return Err(Box::new(d));
+            }
             if p.as_span().end() != text.trim_end().len() {
                 let at = p.as_span().end();
                 return Err(Box::new(Diagnostic::error(
@@ -128,6 +139,36 @@ pub fn parse_expr(text: &str) -> Result<Expr, Box<Diagnostic>> {
         }
         Err(e) => Err(Box::new(syntax_error(text, e))),
     }
+}
+
+/// The first expression with more than [`MAX_EXPR_SIZE`] terms and
+/// operators (counted without building the tree, which is what could
+/// exhaust the stack).
+fn check_size(root: &Pair<Rule>) -> Option<Diagnostic> {
+    // expressions nested in the last outermost one are counted with it
+    let mut inside_until = 0;
+    for p in root.clone().into_inner().flatten() {
+        if p.as_rule() != Rule::expr || p.as_span().start() < inside_until {
+            continue;
+        }
+        inside_until = p.as_span().end();
+        let size = p.clone().into_inner().flatten().count();
+        if size > MAX_EXPR_SIZE {
+            let at = p.as_span().start();
+            return Some(
+                Diagnostic::error(
+                    "P009",
+                    Span::new(at, at + 1),
+                    format!(
+                        "expression too long: {size} terms and operators, at most {MAX_EXPR_SIZE}"
+                    ),
+                )
+                .with_label("this expression")
+                .with_help("split it into named parts in define { }"),
+            );
+        }
+    }
+    None
 }
 
 fn check_nesting(text: &str) -> Option<Diagnostic> {

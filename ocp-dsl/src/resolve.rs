@@ -304,7 +304,24 @@ struct Resolver<'a> {
     overrides: Vec<(String, f64)>,
     /// The whole constant expression being lowered, for messages.
     const_expr: Option<Span>,
+    /// Expression nodes lowered so far, and the current nesting of
+    /// `lower` (function calls inline their bodies, so both can grow far
+    /// beyond the text's size); past [`MAX_LOWERED`] or [`MAX_DEPTH`] the
+    /// model is rejected once (E032) instead of exhausting memory or stack.
+    lowered: usize,
+    depth: usize,
+    too_big: bool,
+    /// The outermost expression being lowered (where E032 points).
+    top: Span,
 }
+
+/// Most expression nodes one model may expand to (after `for` loops,
+/// definitions and function calls are expanded; the AUV takes about 10^4).
+pub const MAX_LOWERED: usize = 2_000_000;
+/// Deepest nesting of one expression after function calls are inlined.
+pub const MAX_DEPTH: usize = 20_000;
+/// Most items one (nested) `for` loop may expand to.
+pub const MAX_FOR_ITEMS: usize = 100_000;
 
 fn fmt_num(v: f64) -> String {
     if v == f64::INFINITY {
@@ -353,6 +370,10 @@ pub fn resolve(
         const_code: "E028",
         endpoint_what: "the objective",
         for_indices: Vec::new(),
+        lowered: 0,
+        depth: 0,
+        too_big: false,
+        top: Span::new(0, 0),
         pending_abs: Vec::new(),
         lints: Vec::new(),
         overrides: overrides.to_vec(),
@@ -816,6 +837,36 @@ impl<'a> Resolver<'a> {
     // ------------------------------------------------------------ lowering
 
     fn lower(&mut self, e: &Expr, ctx: Ctx, sc: &Scope) -> Option<L> {
+        if self.depth == 0 {
+            self.top = e.span;
+        }
+        self.lowered += 1;
+        if self.lowered > MAX_LOWERED || self.depth >= MAX_DEPTH {
+            if !self.too_big {
+                self.too_big = true;
+                let (msg, help) = if self.depth >= MAX_DEPTH {
+                    (
+                        format!("expression nested more than {MAX_DEPTH} deep once function calls are inlined"),
+                        "functions calling functions nest their bodies one inside the other; shorten the chain",
+                    )
+                } else {
+                    (
+                        format!("the model expands to more than {MAX_LOWERED} operations (for loops, definitions and function calls expanded)"),
+                        "a function calling another several times multiplies its size at each level; name shared parts in define { }",
+                    )
+                };
+                self.diags
+                    .push(Diagnostic::error("E032", self.top, msg).with_help(help));
+            }
+            return None;
+        }
+        self.depth += 1;
+        let out = self.lower_kind(e, ctx, sc);
+        self.depth -= 1;
+        out
+    }
+
+    fn lower_kind(&mut self, e: &Expr, ctx: Ctx, sc: &Scope) -> Option<L> {
         match &e.kind {
             ExprKind::Number(v) => Some(L::lit(*v)),
             ExprKind::Name(id) => self.lower_name(id, ctx, sc),
@@ -2508,6 +2559,14 @@ impl<'a> Resolver<'a> {
                         }
                     }
                 };
+                if next.len() + values.len() > MAX_FOR_ITEMS {
+                    self.err(
+                        "E022",
+                        it.span,
+                        format!("a for loop may expand to at most {MAX_FOR_ITEMS} items"),
+                    );
+                    return None;
+                }
                 for v in values {
                     let mut c = combo.clone();
                     c.push((it.var.name.clone(), v));
@@ -2515,14 +2574,6 @@ impl<'a> Resolver<'a> {
                 }
             }
             combos = next;
-            if combos.len() > 1_000_000 {
-                self.err(
-                    "E022",
-                    it.span,
-                    "a for loop may expand to at most 1000000 items",
-                );
-                return None;
-            }
         }
         Some(combos)
     }

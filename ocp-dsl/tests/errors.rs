@@ -108,10 +108,10 @@ fn every_code_of_the_catalogue_has_a_file() {
     let codes = [
         "P001", "P002", "P003", "P004", "P005", "P006", "P007", "E001", "E002", "E003", "E004",
         "E005", "E006", "E010", "E011", "E012", "E013", "E014", "E015", "E020", "E021", "E022",
-        "E023", "E024", "E025", "E026", "E027", "E028", "E029", "E030", "E031", "E040", "W041",
-        "E042", "E043", "E044", "W045", "W046", "E050", "W051", "E052", "E070", "E071", "E072",
-        "E073", "E074", "W080", "W081", "W082", "W083", "E084", "E090", "W091", "E092", "E095",
-        "E096", "E097", "E098",
+        "E023", "E024", "E025", "E026", "E027", "E028", "E029", "E030", "E031", "E032", "E040",
+        "W041", "E042", "E043", "E044", "W045", "W046", "E050", "W051", "E052", "E070", "E071",
+        "E072", "E073", "E074", "W080", "W081", "W082", "W083", "E084", "E090", "W091", "E092",
+        "E095", "E096", "E097", "E098",
     ];
     for c in codes {
         assert!(
@@ -132,4 +132,58 @@ fn all_errors_of_a_phase_are_collected() {
         3,
         "{codes:?}"
     );
+}
+
+/// A model with one path constraint `c: <lhs> <= 1e9`.
+fn with_path(lhs: &str) -> String {
+    format!(
+        "time t in [0, 1];\nstates {{ x; }}\ncontrols {{ u; }}\ndynamics {{ der(x) = u; }}\n\
+         path {{ c: {lhs} <= 1e9; }}\nminimize integral(u^2);\n"
+    )
+}
+
+/// An expression longer than the parser takes gets P009 at its first
+/// character, before a syntax tree is built: a chain of 200 000 additions
+/// overflowed the stack of the passes after the parser, which walk the
+/// tree recursively (one level per operator), even on the compiler's
+/// 256 MiB stack. The longest accepted one compiles.
+#[test]
+fn an_expression_too_long_is_refused_and_the_longest_accepted_compiles() {
+    let terms = |n: usize| vec!["x"; n].join("+");
+    // n terms and n - 1 operators
+    let limit = ocp_dsl::parser::MAX_EXPR_SIZE;
+    let longest = with_path(&terms(limit.div_ceil(2)));
+    let c = compile_str("longest.ocp", &longest, &[]).expect("the longest expression compiles");
+    assert_eq!(ocp_core::problem::OcpModel::info(&c.model).path.len(), 1);
+    for n in [limit.div_ceil(2) + 1, 200_000] {
+        let text = with_path(&terms(n));
+        let err = compile_str("long.ocp", &text, &[]).expect_err("refused");
+        let d = &err.diagnostics()[0];
+        let src = ocp_dsl::SourceFile::new("long.ocp", text.as_str());
+        assert_eq!(d.code, "P009", "{}", src.render_all(err.diagnostics()));
+        assert_eq!(src.line_col(d.primary.span.start), (5, 11));
+        assert!(d
+            .message
+            .contains(&format!("{} terms and operators", 2 * n - 1)));
+    }
+    // brackets nest at most 200 deep in the file, `path {` being one level:
+    // 199 in the expression compile, and more are refused at the bracket
+    // that opens level 201
+    let nested = |k: usize| format!("{}x{}", "(".repeat(k), ")".repeat(k));
+    compile_str("nested.ocp", &with_path(&nested(199)), &[]).expect("199 levels compile");
+    let text = with_path(&nested(201));
+    let err = compile_str("nested.ocp", &text, &[]).expect_err("refused");
+    let d = &err.diagnostics()[0];
+    let src = ocp_dsl::SourceFile::new("nested.ocp", text.as_str());
+    assert_eq!(d.code, "P008");
+    assert_eq!(src.line_col(d.primary.span.start), (5, 11 + 199));
+}
+
+/// A byte-order mark before the text (as some Windows editors save) is
+/// skipped, not a syntax error at 1:1.
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    let text = format!("\u{feff}{}", with_path("x"));
+    let c = compile_str("bom.ocp", &text, &[]).expect("compiles");
+    assert_eq!(ocp_core::problem::OcpModel::info(&c.model).states.len(), 1);
 }

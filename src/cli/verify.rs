@@ -37,19 +37,8 @@ pub fn run(args: &mut Args) -> Result<i32> {
             format!("'{sol_path}' has no valid \"trajectory\" (write it with ocp solve --out)")
         })?;
     let d = compiled.model.info().dims();
-    if traj.final_state.len() != d.nx || traj.statics.len() != d.ns || traj.intervals.is_empty() {
-        anyhow::bail!(
-            "'{sol_path}' does not match the model '{model_path}' (states, statics or mesh differ)"
-        );
-    }
-    for iv in &traj.intervals {
-        if iv.states.iter().any(|s| s.len() != d.nx)
-            || iv.controls.iter().any(|c| c.len() != d.nu)
-            || iv.tau.len() != iv.states.len()
-            || iv.controls.len() + 1 != iv.tau.len()
-        {
-            anyhow::bail!("'{sol_path}' does not match the model '{model_path}'");
-        }
+    if let Err(why) = traj.validate(d.nx, d.nu, d.ns) {
+        anyhow::bail!("'{sol_path}' does not match the model '{model_path}': {why}");
     }
     traj.prepare();
     let mut r = ocp_core::verify::verify(&compiled.model, &traj, samples);

@@ -39,6 +39,12 @@ pub struct Mesh {
     pub intervals: Vec<MeshInterval>,
 }
 
+/// Most LG points in one interval: the interval's differentiation matrix
+/// is dense, so its Jacobian block grows with the square of this.
+pub const MAX_INTERVAL_POINTS: usize = 400;
+/// Most LG points in a mesh.
+pub const MAX_TOTAL_POINTS: usize = 100_000;
+
 /// A mesh that does not tile [0, 1] with increasing breaks and >= 1 point each.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("invalid mesh: {0}")]
@@ -88,6 +94,18 @@ impl Mesh {
         }
         if points.contains(&0) {
             return Err(MeshError("every interval needs at least one point".into()));
+        }
+        if let Some(&p) = points.iter().find(|&&p| p > MAX_INTERVAL_POINTS) {
+            return Err(MeshError(format!(
+                "an interval may have at most {MAX_INTERVAL_POINTS} points, {p} asked \
+                 (its differentiation matrix is dense); spread them over intervals with segments = K"
+            )));
+        }
+        let total: usize = points.iter().sum();
+        if total > MAX_TOTAL_POINTS {
+            return Err(MeshError(format!(
+                "a mesh may have at most {MAX_TOTAL_POINTS} points in all, {total} asked"
+            )));
         }
         Ok(Mesh {
             intervals: points
@@ -286,6 +304,19 @@ impl Mesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_mesh_too_large_is_refused_before_anything_is_allocated() {
+        // 3 million points on one interval asked for a 1.1 GB allocation
+        // (and its dense differentiation matrix far more): now an error
+        assert!(Mesh::try_new(&[0.0, 1.0], &[MAX_INTERVAL_POINTS]).is_ok());
+        let e = Mesh::try_new(&[0.0, 1.0], &[MAX_INTERVAL_POINTS + 1]).unwrap_err();
+        assert!(e.0.contains("at most 400 points"), "{e}");
+        let k = MAX_TOTAL_POINTS / 8;
+        assert!(Mesh::uniform(k, 8).validate().is_ok());
+        let e = Mesh::uniform(k + 1, 8).validate().unwrap_err();
+        assert!(e.0.contains("at most 100000 points in all"), "{e}");
+    }
 
     #[test]
     fn refine_raises_degree_splits_and_halves() {
