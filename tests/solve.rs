@@ -308,3 +308,86 @@ fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
     let good = tfs.iter().filter(|&&t| t <= 54.3).count();
     eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.3 s");
 }
+
+/// A path constraint that moves with time is drawn where it is at one
+/// instant, the closest approach, with the vehicle's position then: the
+/// shaded cells are centred on the disc's centre at the time the caption
+/// gives (10 - 0.8 t, 5), and the ring is where the dense path is then.
+#[test]
+fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
+    let dir = std::env::temp_dir().join(format!("ocp-moving-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("moving.ocp");
+    std::fs::write(
+        &model,
+        "time t in [0, tf];\nvariables { tf in [1, 60]; }\n\
+         states { x in [-2, 12]; y in [-2, 12]; th in [-7, 7]; }\n\
+         controls { w in [-1.5, 1.5]; }\n\
+         dynamics { der(x) = cos(th); der(y) = sin(th); der(th) = w; }\n\
+         path { dodge: (x - (10 - 0.8*t))^2 + (y - 5)^2 >= 1.5^2; }\n\
+         initial { x = 0; y = 0; th = 0.785; }\nfinal { x = 10; y = 10; }\n\
+         minimize tf;\nseed pso { plane = (x, y); heading = th; speed = 1; }\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, o, err) = ocp(&[
+        "solve",
+        model.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{o}{err}");
+    let svg = std::fs::read_to_string(out.join("trajectory.svg")).unwrap();
+    assert!(well_formed(&svg));
+    let t: f64 = svg
+        .split("failing at t = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no snapshot caption in {svg}"));
+    // the plot frame: 560 x 560 pixels at (60, 40) for [-2, 12] x [-2, 12]
+    let to_x = |px: f64| -2.0 + (px - 60.0) / 560.0 * 14.0;
+    let to_y = |py: f64| 12.0 - (py - 40.0) / 560.0 * 14.0;
+    let attr = |tag: &str, name: &str| -> f64 {
+        let key = format!(" {name}=\"");
+        let rest = &tag[tag.find(&key).unwrap() + key.len()..];
+        rest[..rest.find('"').unwrap()].parse().unwrap()
+    };
+    let cells: Vec<(f64, f64)> = svg
+        .lines()
+        .filter(|l| l.starts_with("<rect x="))
+        .map(|l| {
+            (
+                to_x(attr(l, "x") + attr(l, "width") / 2.0),
+                to_y(attr(l, "y") + attr(l, "height") / 2.0),
+            )
+        })
+        .collect();
+    assert!(cells.len() > 100, "{} shaded cells", cells.len());
+    let n = cells.len() as f64;
+    let (cx, cy) = cells
+        .iter()
+        .fold((0.0, 0.0), |a, c| (a.0 + c.0 / n, a.1 + c.1 / n));
+    // one grid cell is 0.1 units
+    assert!(
+        (cx - (10.0 - 0.8 * t)).abs() < 0.1,
+        "centre x {cx} at t = {t}"
+    );
+    assert!((cy - 5.0).abs() < 0.1, "centre y {cy}");
+    // the ring: the vehicle at t, from the dense samples of solution.json
+    let sol: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("solution.json")).unwrap()).unwrap();
+    let col = |name: &str| -> Vec<f64> {
+        serde_json::from_value(sol["dense"]["states"][name].clone()).unwrap()
+    };
+    let ts: Vec<f64> = serde_json::from_value(sol["dense"]["t"].clone()).unwrap();
+    let k = (0..ts.len())
+        .min_by(|&a, &b| (ts[a] - t).abs().total_cmp(&(ts[b] - t).abs()))
+        .unwrap();
+    let ring = svg.lines().find(|l| l.contains("r=\"6\"")).expect("a ring");
+    let (rx, ry) = (to_x(attr(ring, "cx")), to_y(attr(ring, "cy")));
+    // the dense samples are 400 over about 14 s: within one sample's travel
+    assert!((rx - col("x")[k]).abs() < 0.05 && (ry - col("y")[k]).abs() < 0.05);
+    std::fs::remove_dir_all(&dir).ok();
+}

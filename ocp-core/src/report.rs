@@ -349,6 +349,32 @@ fn label(name: &str, unit: &Option<String>) -> String {
 /// states), with the regions where the model's path constraints fail for
 /// every heading shaded (the obstacles, as the constraints see them), and
 /// the heading drawn along the path.
+/// Whether some path constraint depends on an input of the point
+/// functions other than the plane's two states and the heading state
+/// (another state, a control, or time; static variables are constant
+/// along the path), by the model's Jacobian pattern.
+fn path_depends_on_more_than(
+    model: &dyn OcpModel,
+    ix: usize,
+    iy: usize,
+    heading: Option<usize>,
+) -> bool {
+    let d = model.info().dims();
+    let (nx, nu, ns) = (d.nx, d.nu, d.ns);
+    let statics = nx + nu..nx + nu + ns;
+    model
+        .point_jacobian_pattern()
+        .entries
+        .iter()
+        .any(|&(r, c)| {
+            (nx..nx + d.n_path).contains(&r)
+                && c != ix
+                && c != iy
+                && Some(c) != heading
+                && !statics.contains(&c)
+        })
+}
+
 pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Option<String> {
     let info = model.info();
     let (plane, heading) = match &info.seed {
@@ -406,21 +432,42 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
         esc(&statics.join(", ")),
         sol.status
     );
-    // obstacles: grid cells where some path constraint fails at every heading
+    // obstacles: grid cells where some path constraint fails at every
+    // heading. Constraints that also depend on time or on other states and
+    // controls (a moving obstacle, a third coordinate) are drawn as they are
+    // at one instant: where the path's smallest margin is.
     let dims = info.dims();
+    let mut snapshot: Option<(f64, Vec<f64>)> = None;
     if dims.n_path > 0 {
         let grid = 140;
-        let mid = sol
-            .trajectory
-            .state_at(0.5 * (sol.trajectory.t0 + sol.trajectory.tf));
-        let u = sol
-            .trajectory
-            .control_at(0.5 * (sol.trajectory.t0 + sol.trajectory.tf));
-        let mut z = mid.clone();
-        z.extend_from_slice(&u);
-        z.extend_from_slice(&sol.statics);
-        z.push(0.5 * (sol.trajectory.t0 + sol.trajectory.tf));
         let mut outv = vec![0.0; dims.point_outputs()];
+        let point_at = |t: f64, x: &[f64], u: &[f64]| {
+            let mut z = x.to_vec();
+            z.extend_from_slice(u);
+            z.extend_from_slice(&sol.statics);
+            z.push(t);
+            z
+        };
+        let mut t_draw = 0.5 * (sol.trajectory.t0 + sol.trajectory.tf);
+        if path_depends_on_more_than(model, ix, iy, heading) {
+            let mut worst = f64::INFINITY;
+            for ((t, x), u) in d.t.iter().zip(&d.x).zip(&d.u) {
+                model.point(&point_at(*t, x, u), &mut outv);
+                for (p, c) in info.path.iter().enumerate() {
+                    let g = outv[dims.nx + p];
+                    let margin = (g - c.lower).min(c.upper - g);
+                    if margin < worst {
+                        (worst, t_draw) = (margin, *t);
+                    }
+                }
+            }
+            snapshot = Some((t_draw, sol.trajectory.state_at(t_draw)));
+        }
+        let mut z = point_at(
+            t_draw,
+            &sol.trajectory.state_at(t_draw),
+            &sol.trajectory.control_at(t_draw),
+        );
         let headings: Vec<f64> = match heading {
             Some(_) => (0..8)
                 .map(|k| -std::f64::consts::PI + k as f64 * std::f64::consts::PI / 4.0)
@@ -488,10 +535,26 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
             );
         }
     }
+    let caption = match &snapshot {
+        None => "shaded: where a path constraint fails for every heading; dots: collocation nodes; ticks: heading".to_string(),
+        Some((t, x)) => {
+            let _ = writeln!(
+                out,
+                r##"<circle cx="{:.2}" cy="{:.2}" r="6" fill="none" stroke="#b02020" stroke-width="1.5"/>"##,
+                f.px(x[ix]),
+                f.py(x[iy])
+            );
+            format!(
+                "shaded: path constraints failing at t = {t:.4} (closest approach; they depend on more than {}, {}), ring: the vehicle then",
+                vx.name, vy.name
+            )
+        }
+    };
     let _ = writeln!(
         out,
-        r##"<text x="60" y="{:.0}" font-size="10" fill="#844">shaded: where a path constraint fails for every heading; dots: collocation nodes; ticks: heading</text>"##,
-        height - 8.0
+        r##"<text x="60" y="{:.0}" font-size="10" fill="#844">{}</text>"##,
+        height - 8.0,
+        esc(&caption)
     );
     out.push_str("</svg>\n");
     Some(out)
