@@ -309,6 +309,47 @@ fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
     eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.3 s");
 }
 
+/// A unicycle crossing the path of a disc that moves left at 0.8 m/s.
+const MOVING: &str = "time t in [0, tf];\nvariables { tf in [1, 60]; }\n\
+     states { x in [-2, 12]; y in [-2, 12]; th in [-7, 7]; }\n\
+     controls { w in [-1.5, 1.5]; }\n\
+     dynamics { der(x) = cos(th); der(y) = sin(th); der(th) = w; }\n\
+     path { dodge: (x - (10 - 0.8*t))^2 + (y - 5)^2 >= 1.5^2; }\n\
+     initial { x = 0; y = 0; th = 0.785; }\nfinal { x = 10; y = 10; }\n\
+     minimize tf;\nseed pso { plane = (x, y); heading = th; speed = 1; }\n";
+
+/// The seeder scores a path at the times its guess gives the samples
+/// (uniform speed 1 over tf = length / speed): its path clears the moving
+/// disc where the disc is then, by the disc's formula evaluated here. Scored
+/// at the default horizon's times (tf at the middle of its bounds, 30.5 s,
+/// for a 14 s path) it dodged the disc where it was not, and the guess ran
+/// through it (smallest g -2.17 with rng 3; from rng 1 the SQP then took
+/// 1.9 s instead of 0.06 s).
+#[test]
+fn the_pso_seed_dodges_a_moving_obstacle_where_it_is() {
+    use ocp_core::seed::pso::{pso_seed, PsoSettings};
+    use ocp_core::OcpModel;
+    let c = ocp_dsl::compile_str("moving.ocp", MOVING, &[]).unwrap();
+    let m = &c.model;
+    for rng in 1..=3 {
+        let mut s = PsoSettings::from_spec(m.info().seed.as_ref().unwrap());
+        s.rng = rng;
+        let seed = pso_seed(m, &s).unwrap();
+        let (t0, tf) = seed.guess.times(m);
+        assert!((tf - t0 - seed.length).abs() < 1e-9, "tf = length / speed");
+        let worst = (0..=2000)
+            .map(|k| {
+                let tau = k as f64 / 2000.0;
+                let (x, _) = (seed.guess.trajectory)(tau);
+                let t = t0 + tau * (tf - t0);
+                (x[0] - (10.0 - 0.8 * t)).powi(2) + (x[1] - 5.0).powi(2) - 1.5f64.powi(2)
+            })
+            .fold(f64::INFINITY, f64::min);
+        // between the swarm's 64 samples the spline may graze the disc
+        assert!(worst > -0.1, "rng {rng}: smallest g {worst}");
+    }
+}
+
 /// A path constraint that moves with time is drawn where it is at one
 /// instant, the closest approach, with the vehicle's position then: the
 /// shaded cells are centred on the disc's centre at the time the caption
@@ -318,17 +359,7 @@ fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
     let dir = std::env::temp_dir().join(format!("ocp-moving-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let model = dir.join("moving.ocp");
-    std::fs::write(
-        &model,
-        "time t in [0, tf];\nvariables { tf in [1, 60]; }\n\
-         states { x in [-2, 12]; y in [-2, 12]; th in [-7, 7]; }\n\
-         controls { w in [-1.5, 1.5]; }\n\
-         dynamics { der(x) = cos(th); der(y) = sin(th); der(th) = w; }\n\
-         path { dodge: (x - (10 - 0.8*t))^2 + (y - 5)^2 >= 1.5^2; }\n\
-         initial { x = 0; y = 0; th = 0.785; }\nfinal { x = 10; y = 10; }\n\
-         minimize tf;\nseed pso { plane = (x, y); heading = th; speed = 1; }\n",
-    )
-    .unwrap();
+    std::fs::write(&model, MOVING).unwrap();
     let out = dir.join("out");
     let (code, o, err) = ocp(&[
         "solve",

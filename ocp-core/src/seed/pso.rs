@@ -338,6 +338,21 @@ pub fn pso_seed<'a>(
         .map(|k| (base.trajectory)(k as f64 / samples as f64))
         .collect();
     let statics = base.statics.clone();
+    // the horizon the seed sets for a path of this length: a free end moves
+    // to length / speed from the fixed one
+    let horizon = |length: f64| -> (f64, f64) {
+        match (settings.speed, info.time.start, info.time.end) {
+            (Some(v), TimeEnd::Fixed(a), TimeEnd::Static(m)) => {
+                let (lo, hi) = (info.statics[m].lower, info.statics[m].upper);
+                (a, (a + length / v).clamp(lo, hi))
+            }
+            (Some(v), TimeEnd::Static(m), TimeEnd::Fixed(b)) => {
+                let (lo, hi) = (info.statics[m].lower, info.statics[m].upper);
+                ((b - length / v).clamp(lo, hi), b)
+            }
+            _ => (t0, tf0),
+        }
+    };
 
     let fitness = |p: &[f64]| -> (f64, f64, f64) {
         let mut pts = Vec::with_capacity(w + 2);
@@ -349,6 +364,10 @@ pub fn pso_seed<'a>(
         let spline = spline_of(&pts);
         let (smp, len) = spline.sample(samples);
         let length = *len.last().unwrap();
+        // the samples' times are those the guess will give them: uniform
+        // speed along the path over the horizon the seed sets (a moving
+        // obstacle is met where it is then)
+        let (ta, tb) = horizon(length);
         let ni = d.point_inputs();
         let mut zs = vec![0.0; ni * smp.len()];
         let mut viol = 0.0;
@@ -366,7 +385,12 @@ pub fn pso_seed<'a>(
             }
             z[d.nx..d.nx + d.nu].copy_from_slice(u);
             z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&statics);
-            z[d.nx + d.nu + d.ns] = t0 + (tf0 - t0) * k as f64 / samples as f64;
+            let frac = if length > 0.0 {
+                len[k] / length
+            } else {
+                k as f64 / samples as f64
+            };
+            z[d.nx + d.nu + d.ns] = ta + (tb - ta) * frac;
         }
         // every sample at once: the tape's dispatch is paid once per
         // instruction (the seed's CPU time: see `OcpModel::path_batch`)
@@ -514,17 +538,11 @@ pub fn pso_seed<'a>(
     let (_, len) = spline.sample(512);
     let length = *len.last().unwrap();
     let mut statics = base.statics.clone();
-    if let Some(speed) = settings.speed {
-        let duration = length / speed;
-        match (info.time.start, info.time.end) {
-            (TimeEnd::Fixed(a), TimeEnd::Static(m)) => {
-                statics[m] = (a + duration).clamp(info.statics[m].lower, info.statics[m].upper)
-            }
-            (TimeEnd::Static(m), TimeEnd::Fixed(b)) => {
-                statics[m] = (b - duration).clamp(info.statics[m].lower, info.statics[m].upper)
-            }
-            _ => {}
-        }
+    let (ta, tb) = horizon(length);
+    match (settings.speed, info.time.start, info.time.end) {
+        (Some(_), TimeEnd::Fixed(_), TimeEnd::Static(m)) => statics[m] = tb,
+        (Some(_), TimeEnd::Static(m), TimeEnd::Fixed(_)) => statics[m] = ta,
+        _ => {}
     }
     // arc length -> spline parameter, tabulated for the guess
     let table: Vec<(f64, f64)> = {
