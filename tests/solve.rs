@@ -422,3 +422,35 @@ fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
     assert!((rx - col("x")[k]).abs() < 0.05 && (ry - col("y")[k]).abs() < 0.05);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A state the transcription leaves unscaled (no `scale`, no finite bounds
+/// on both sides) whose values pass 100 gets a note in the summary and in
+/// `--json`: here x' = 500 + u - u from x(0) = 0 reaches 500 at t = 1. With
+/// bounds on x there is nothing to say.
+#[test]
+fn an_unscaled_large_state_gets_a_note() {
+    let dir = std::env::temp_dir().join(format!("ocp-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = |x_decl: &str| {
+        format!(
+            "time t in [0, 1];\nstates {{ {x_decl} }}\ncontrols {{ u in [-1, 1]; }}\n\
+             dynamics {{ der(x) = 500 + u - u; }}\ninitial {{ x = 0; }}\n\
+             minimize integral(u^2);\n"
+        )
+    };
+    let free = dir.join("free.ocp");
+    std::fs::write(&free, text("x;")).unwrap();
+    let j = solve_json(&[free.to_str().unwrap()]);
+    let notes = j["notes"].as_array().expect("notes");
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    let n = notes[0].as_str().unwrap();
+    assert!(
+        n.starts_with("'x' reaches 5.000e2") && n.contains("`scale 1e2`"),
+        "{n}"
+    );
+    let bounded = dir.join("bounded.ocp");
+    std::fs::write(&bounded, text("x in [-1000, 1000];")).unwrap();
+    let j = solve_json(&[bounded.to_str().unwrap()]);
+    assert!(j.get("notes").is_none(), "{j}");
+    std::fs::remove_dir_all(&dir).ok();
+}

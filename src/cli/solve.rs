@@ -164,6 +164,12 @@ pub fn run(args: &mut Args) -> Result<i32> {
     }
     let mut summary = summary_json(model, &run, &kind, t_parse, t_seed, total);
     summary = add_verification(&summary, &report);
+    let notes = scale_notes(model, sol, opts.scaling);
+    if !notes.is_empty() {
+        let mut v: serde_json::Value = serde_json::from_str(&summary).unwrap_or_default();
+        v["notes"] = serde_json::json!(notes);
+        summary = v.to_string();
+    }
     if let Some(dir) = &out_dir {
         write_outputs(model, sol, &summary, std::path::Path::new(dir))?;
     }
@@ -171,6 +177,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
         println!("{summary}");
     } else {
         print_summary(model, &run, &kind, t_parse, t_seed, total);
+        for n in &notes {
+            println!("note      {n}");
+        }
         print_verification(model, &report);
         if let Some(dir) = &out_dir {
             println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
@@ -442,6 +451,52 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
             }
         );
     }
+}
+
+/// Hints on scaling: a state or control that the transcription leaves
+/// unscaled (no `scale`, and no finite bounds on both sides to derive one
+/// from) but whose values reach beyond 100. The SQP works on the unknowns
+/// as they are; at that size its steps and tolerances fit them poorly (an
+/// SI-unit rocket velocity of 2000 m/s took 300 iterations and stopped,
+/// 18 with bounds on it).
+pub fn scale_notes(
+    model: &dyn OcpModel,
+    sol: &ocp_core::solve::OcpSolution,
+    scaling: bool,
+) -> Vec<String> {
+    let info = model.info();
+    let unscaled = |v: &ocp_core::problem::VariableInfo| {
+        v.scale.is_none() && !(scaling && v.lower.is_finite() && v.upper.is_finite())
+    };
+    let mut notes = Vec::new();
+    let mut check = |v: &ocp_core::problem::VariableInfo, big: f64| {
+        if unscaled(v) && big > 100.0 {
+            notes.push(format!(
+                "'{}' reaches {big:.3e} with no bounds or scale to scale it by: give it `scale {:.0e}` or bounds if the solver struggles",
+                v.name,
+                10f64.powf(big.log10().floor())
+            ));
+        }
+    };
+    for (c, v) in info.states.iter().enumerate() {
+        let big = sol
+            .trajectory
+            .intervals
+            .iter()
+            .flat_map(|iv| iv.states.iter().map(move |r| r[c].abs()))
+            .fold(sol.trajectory.final_state[c].abs(), f64::max);
+        check(v, big);
+    }
+    for (c, v) in info.controls.iter().enumerate() {
+        let big = sol
+            .trajectory
+            .intervals
+            .iter()
+            .flat_map(|iv| iv.controls.iter().map(move |r| r[c].abs()))
+            .fold(0.0f64, f64::max);
+        check(v, big);
+    }
+    notes
 }
 
 pub fn summary_json(
