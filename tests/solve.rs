@@ -454,3 +454,42 @@ fn an_unscaled_large_state_gets_a_note() {
     assert!(j.get("notes").is_none(), "{j}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The seeded heading is continuous along the path: from a fixed initial
+/// heading of 3.0 rad, a path heading west crosses atan2's branch cut at
+/// pi, and a heading guess that jumped there by -2 pi made the SQP fly a
+/// loop (tf = 22.6 s). Any path from (10, 0) to (0, -0.5) is at least the
+/// straight line, 10.0125 m at unit speed; going round the unit disc costs
+/// far less than a loop of turn radius 1 (2 pi).
+#[test]
+fn the_seeded_heading_is_continuous_through_pi() {
+    use ocp_core::seed::pso::{pso_seed, PsoSettings};
+    use ocp_core::OcpModel;
+    let text = "time t in [0, tf];\nvariables { tf in [1, 60]; }\n\
+        states { x in [-2, 12]; y in [-6, 6]; th in [-7, 7]; }\n\
+        controls { w in [-1, 1]; }\n\
+        dynamics { der(x) = cos(th); der(y) = sin(th); der(th) = w; }\n\
+        path { disc: (x - 5)^2 + (y - 0.3)^2 >= 1; }\n\
+        initial { x = 10; y = 0; th = 3.0; }\nfinal { x = 0; y = -0.5; }\n\
+        minimize tf;\nseed pso { plane = (x, y); heading = th; speed = 1; }\n";
+    let c = ocp_dsl::compile_str("west.ocp", text, &[]).unwrap();
+    let m = &c.model;
+    let seed = pso_seed(m, &PsoSettings::from_spec(m.info().seed.as_ref().unwrap())).unwrap();
+    let th: Vec<f64> = (0..=1000)
+        .map(|k| (seed.guess.trajectory)(k as f64 / 1000.0).0[2])
+        .collect();
+    let jump = th
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
+    assert!(jump < 0.5, "the heading guess jumps by {jump}");
+    let dir = std::env::temp_dir().join(format!("ocp-west-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("west.ocp");
+    std::fs::write(&f, text).unwrap();
+    let j = solve_json(&[f.to_str().unwrap()]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!(tf > 10.0125 && tf < 11.0, "tf = {tf}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -7,6 +7,7 @@
 use super::{default_guess, InitialGuess};
 use crate::problem::{OcpModel, SeedSpec, TimeEnd};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 
 /// Settings of the swarm, with the defaults of the language reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -551,6 +552,30 @@ pub fn pso_seed<'a>(
             .map(|k| (len[k], spline.span() * k as f64 / n as f64))
             .collect()
     };
+    // the heading along the path, continuous: atan2's branch cut at +-pi
+    // would otherwise make the guess turn a full circle where the path
+    // heads west (seen: a unicycle from heading 3.0 solved to a loop, tf
+    // 22.6 s for a 10 m trip). It starts on the branch of a fixed initial
+    // heading and follows the path, one value per table entry.
+    let unwrapped: Vec<f64> = match heading {
+        Some(h) if dim == 2 => {
+            let mut prev = info.initial_fixed[h];
+            table
+                .iter()
+                .map(|&(_, par)| {
+                    let (_, tan) = spline.eval(par);
+                    let raw = tan[1].atan2(tan[0]);
+                    let v = match prev {
+                        Some(p) => raw + (2.0 * PI) * ((p - raw) / (2.0 * PI)).round(),
+                        None => raw,
+                    };
+                    prev = Some(v);
+                    v
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     let states_info = info.states.clone();
     let trajectory = move |tau: f64| {
         let (mut x, u) = (base.trajectory)(tau);
@@ -570,9 +595,13 @@ pub fn pso_seed<'a>(
             x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
         }
         if let Some(h) = heading {
-            x[h] = tan[1]
-                .atan2(tan[0])
-                .clamp(states_info[h].lower, states_info[h].upper);
+            let raw = tan[1].atan2(tan[0]);
+            // the branch of the table's value next to this point
+            let v = match unwrapped.get(k) {
+                Some(&near) => raw + (2.0 * PI) * ((near - raw) / (2.0 * PI)).round(),
+                None => raw,
+            };
+            x[h] = v.clamp(states_info[h].lower, states_info[h].upper);
         }
         (x, u)
     };
