@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 pub enum HessianMode {
     /// Exact second derivatives, convexified element by element.
     Exact,
-    /// A damped BFGS approximation per Hessian element.
+    /// One dense damped BFGS approximation of the whole Hessian (the NLP
+    /// gives the gradient of the Lagrangian, not of each element), for small
+    /// NLPs; see `docs/solver.md`.
     Bfgs,
 }
 
