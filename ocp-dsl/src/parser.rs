@@ -338,6 +338,16 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         .with_label("not a constraint relation")
         .with_help("constraints use <=, >= or =");
     }
+    // a letter outside ASCII (names are [A-Za-z_][A-Za-z0-9_]*, section 1.2)
+    if let Some(c) = next_char.filter(|c| !c.is_ascii() && c.is_alphanumeric()) {
+        return Diagnostic::error(
+            "P000",
+            Span::new(pos, pos + c.len_utf8()),
+            format!("names are written in ASCII letters, digits and `_`; found `{c}`"),
+        )
+        .with_label("not an ASCII letter")
+        .with_help("spell the name in ASCII, e.g. `theta` instead of `θ`");
+    }
     // P003: `**`
     if next_char == Some('*') && prev_char == Some('*') {
         return Diagnostic::error("P003", Span::new(pos - 1, pos + 1), "use `^` for powers")

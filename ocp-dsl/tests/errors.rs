@@ -187,3 +187,21 @@ fn a_byte_order_mark_is_skipped() {
     let c = compile_str("bom.ocp", &text, &[]).expect("compiles");
     assert_eq!(ocp_core::problem::OcpModel::info(&c.model).states.len(), 1);
 }
+
+/// A name written with a letter outside ASCII gets a message saying what
+/// names are made of, at that letter (pest alone said "expected a name").
+#[test]
+fn a_non_ascii_letter_in_a_name_is_explained() {
+    let text = "time t in [0, 1];\nstates { θ; }\ncontrols { u; }\n\
+                dynamics { der(θ) = u; }\nminimize integral(u^2);\n";
+    let err = compile_str("uni.ocp", text, &[]).expect_err("refused");
+    let d = &err.diagnostics()[0];
+    let src = ocp_dsl::SourceFile::new("uni.ocp", text);
+    assert_eq!(src.line_col(d.primary.span.start), (2, 10));
+    assert!(
+        d.message
+            .contains("ASCII letters, digits and `_`; found `θ`"),
+        "{}",
+        d.message
+    );
+}
