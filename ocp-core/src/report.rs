@@ -345,10 +345,6 @@ fn label(name: &str, unit: &Option<String>) -> String {
     }
 }
 
-/// The path in the plane (the seed's `plane` states, else the first two
-/// states), with the regions where the model's path constraints fail for
-/// every heading shaded (the obstacles, as the constraints see them), and
-/// the heading drawn along the path.
 /// Whether some path constraint depends on an input of the point
 /// functions other than the plane's two states and the heading state
 /// (another state, a control, or time; static variables are constant
@@ -375,6 +371,11 @@ fn path_depends_on_more_than(
         })
 }
 
+/// The path in the plane (the seed's `plane` states, else the first two
+/// states), with the regions where the model's path constraints fail for
+/// every heading shaded (the obstacles, as the constraints see them; at
+/// the closest approach when they depend on more than the plane), and
+/// the heading drawn along the path.
 pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Option<String> {
     let info = model.info();
     let (plane, heading) = match &info.seed {

@@ -558,7 +558,7 @@ pub fn pso_seed<'a>(
     // 22.6 s for a 10 m trip). It starts on the branch of a fixed initial
     // heading and follows the path, one value per table entry.
     let unwrapped: Vec<f64> = match heading {
-        Some(h) if dim == 2 => {
+        Some(h) => {
             let mut prev = info.initial_fixed[h];
             table
                 .iter()
@@ -574,7 +574,7 @@ pub fn pso_seed<'a>(
                 })
                 .collect()
         }
-        _ => Vec::new(),
+        None => Vec::new(),
     };
     let states_info = info.states.clone();
     let trajectory = move |tau: f64| {
