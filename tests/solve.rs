@@ -493,3 +493,61 @@ fn the_seeded_heading_is_continuous_through_pi() {
     assert!(tf > 10.0125 && tf < 11.0, "tf = {tf}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `solver { output = "file"; }` (here through `--solver`) writes the
+/// solution there: the CSV, or `solution.json`'s content for a `.json`
+/// name; a file that cannot be written is refused before the solve.
+#[test]
+fn the_output_option_writes_the_solution_file() {
+    let dir = std::env::temp_dir().join(format!("ocp-output-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("bd.csv");
+    let (code, out, err) = ocp(&[
+        "solve",
+        "models/bryson_denham.ocp",
+        "--quiet",
+        "--solver",
+        &format!("output={}", csv.display()),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        out.contains(&format!("output    {}", csv.display())),
+        "{out}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().next().unwrap(), "t,x,v,u");
+    // x(0) = 0 and v(0) = 1, the model's initial conditions
+    let first: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        first[1].abs() < 1e-9 && (first[2] - 1.0).abs() < 1e-9,
+        "{first:?}"
+    );
+    let json = dir.join("bd.json");
+    let (code, _, err) = ocp(&[
+        "solve",
+        "models/bryson_denham.ocp",
+        "--quiet",
+        "--solver",
+        &format!("output={}", json.display()),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(j["dense"]["t"].as_array().is_some_and(|t| t.len() == 400));
+    let (code, _, err) = ocp(&[
+        "solve",
+        "models/bryson_denham.ocp",
+        "--quiet",
+        "--solver",
+        "output=/nonexistent-folder/bd.csv",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot write the solver output"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -3981,6 +3981,9 @@ impl<'a> Resolver<'a> {
 
 /// Checks a solver option against the schema: `None` if the key is
 /// unknown, `Some(Err(message))` for a bad value.
+/// Largest value of an integer solver option.
+const MAX_INT_OPTION: f64 = 1e7;
+
 pub fn check_option(key: &str, value: &OptionValue) -> Option<Result<(), String>> {
     let (_, kind) = SOLVER_OPTIONS.iter().find(|(k, _)| *k == key)?;
     let shown = match value {
@@ -3989,11 +3992,13 @@ pub fn check_option(key: &str, value: &OptionValue) -> Option<Result<(), String>
     };
     Some(match (kind, value) {
         (OptKind::Int(min), OptionValue::Number(v))
-            if v.fract() == 0.0 && *v >= *min as f64 && *v <= 1e7 =>
+            if v.fract() == 0.0 && *v >= *min as f64 && *v <= MAX_INT_OPTION =>
         {
             Ok(())
         }
-        (OptKind::Int(min), _) => Err(format!("'{key}' must be an integer ≥ {min}, found {shown}")),
+        (OptKind::Int(min), _) => Err(format!(
+            "'{key}' must be an integer from {min} to {MAX_INT_OPTION}, found {shown}"
+        )),
         (OptKind::Positive, OptionValue::Number(v)) if *v > 0.0 && v.is_finite() => Ok(()),
         (OptKind::Positive, _) => Err(format!("'{key}' must be a positive number, found {shown}")),
         (OptKind::Choice(c), OptionValue::Text(t)) if c.contains(&t.as_str()) => Ok(()),

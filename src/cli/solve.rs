@@ -21,6 +21,9 @@ pub struct Options {
     pub qp: String,
     /// `mesh = hp`: the refinement settings.
     pub refine: Option<RefineSettings>,
+    /// `output = "file"`: the solution written there after the solve, as
+    /// `solution.json` when the name ends in `.json`, else as the CSV.
+    pub output: Option<String>,
 }
 
 fn num(v: &OptionValue) -> f64 {
@@ -53,6 +56,7 @@ pub fn options(
         scaling: true,
         qp: "ipm".into(),
         refine: None,
+        output: None,
     };
     let mut refine = RefineSettings::default();
     let mut hp = false;
@@ -94,6 +98,7 @@ pub fn options(
             "mesh" => hp = text(v) == "hp",
             "mesh_tol" => refine.tol = num(v),
             "max_mesh_iter" => refine.max_iter = num(v) as usize,
+            "output" => o.output = Some(text(v)),
             _ => {}
         }
     }
@@ -154,6 +159,10 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let t_parse = t_start.elapsed().as_secs_f64();
     let model = &compiled.model;
     let opts = options(model, &solver_kv, nodes, quiet || json)?;
+    if let Some(path) = &opts.output {
+        // fail before the solve, not after it
+        probe_writable(path)?;
+    }
     let kind = guess_kind.unwrap_or_else(|| default_kind(model).into());
     let (run, t_seed) = seed_and_solve(model, &opts, &kind, rng, quiet || json)?;
     let sol = &run.solution;
@@ -173,6 +182,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
     if let Some(dir) = &out_dir {
         write_outputs(model, sol, &summary, std::path::Path::new(dir))?;
     }
+    if let Some(path) = &opts.output {
+        write_output_file(model, sol, path)?;
+    }
     if json {
         println!("{summary}");
     } else {
@@ -181,6 +193,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
             println!("note      {n}");
         }
         print_verification(model, &report);
+        if let Some(path) = &opts.output {
+            println!("output    {path}");
+        }
         if let Some(dir) = &out_dir {
             println!("outputs   {dir}/: summary.json solution.json solution.csv trajectory.svg states.svg controls.svg");
         }
@@ -276,6 +291,37 @@ pub fn make_guess<'a>(
         path if path.ends_with(".json") => file_guess(model, path)?,
         other => bail!("unknown guess '{other}': use pso, linear, spline or a solution .json file"),
     })
+}
+
+/// Whether a file can be written at `path`: a probe file beside it.
+fn probe_writable(path: &str) -> Result<()> {
+    let p = std::path::Path::new(path);
+    let dir = match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    if p.is_dir() {
+        bail!("the solver output '{path}' is a folder; give a file name (use --out for a folder)");
+    }
+    let probe = dir.join(format!(".ocp-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("cannot write the solver output '{path}'"))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The `output` option's file: `solution.json`'s content for a `.json`
+/// name, else the solution CSV (400 dense samples), written atomically.
+fn write_output_file(model: &dyn OcpModel, sol: &OcpSolution, path: &str) -> Result<()> {
+    use ocp_core::report;
+    let d = report::dense(sol, 400);
+    let bytes = if path.ends_with(".json") {
+        serde_json::to_string_pretty(&report::solution_json(model, sol, &d))?.into_bytes()
+    } else {
+        report::solution_csv(model, &d).into_bytes()
+    };
+    report::write_atomic(std::path::Path::new(path), &bytes)
+        .with_context(|| format!("cannot write the solver output '{path}'"))
 }
 
 fn write_outputs(
