@@ -458,9 +458,19 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
         );
     }
     if let Some(w) = &r.worst_bound {
+        // a control's interpolating polynomial overshoots its bound between
+        // the nodes next to a switch; at the nodes the bound holds
+        let control = info.controls.iter().any(|c| c.name == w.name);
         println!(
-            "  bounds   smallest margin {:+.3e} ({} at t = {:.4})",
-            w.margin, w.name, w.t
+            "  bounds   smallest margin {:+.3e} ({} at t = {:.4}){}",
+            w.margin,
+            w.name,
+            w.t,
+            if control && w.margin < 0.0 {
+                "  (its interpolating polynomial between the nodes; at the nodes it holds)"
+            } else {
+                ""
+            }
         );
     }
     let fe = r.resim_final_error.iter().cloned().fold(0.0, f64::max);
