@@ -74,6 +74,24 @@ fn moon_lander_minimum_fuel() {
 }
 
 #[test]
+fn dido_half_circle() {
+    // area 1/(2 pi) (analytic: a half circle of length 1); the heading is
+    // linear in t, so 30 points are exact up to the solver's tolerance;
+    // the end point is x(1) = 2/pi
+    let pi = std::f64::consts::PI;
+    check("dido", 1.0 / (2.0 * pi), 1e-8);
+    let dir = std::env::temp_dir().join(format!("ocp-dido-{}", std::process::id()));
+    let j = solve_json(&["models/dido.ocp", "--quiet", "--out", dir.to_str().unwrap()]);
+    assert_eq!(j["status"], "Solved");
+    let sol: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("solution.json")).unwrap()).unwrap();
+    let x = sol["dense"]["states"]["x"].as_array().unwrap();
+    let x1 = x.last().unwrap().as_f64().unwrap();
+    assert!((x1 - 2.0 / pi).abs() < 1e-6, "x(1) = {x1}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn zermelo_linear_shear_current() {
     // tf* = 5.457865263561 (analytic: tan theta = tan theta0 + t); the
     // solution is smooth (theta = atan(c + t)): spectral accuracy at 40 points
