@@ -551,3 +551,39 @@ fn the_output_option_writes_the_solution_file() {
     assert!(err.contains("cannot write the solver output"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The swarm stops at the solver's time limit with its best path so far:
+/// 50 waypoints, 10000 particles and 100000 iterations on the car took
+/// 24.8 s unbounded (until the stall test ended each swarm) and 1.5 s with
+/// a limit of 1 s (release, this machine).
+#[test]
+fn the_swarm_stops_at_the_time_limit() {
+    let dir = std::env::temp_dir().join(format!("ocp-swarm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let car = std::fs::read_to_string("models/car.ocp").unwrap();
+    let big = car.replace(
+        "    speed   = 5;",
+        "    speed   = 5;\n    waypoints = 50;\n    particles = 10000;\n    iterations = 100000;",
+    );
+    assert_ne!(big, car, "the seed block changed");
+    let f = dir.join("car_big.ocp");
+    std::fs::write(&f, big).unwrap();
+    // one SQP iteration: the solve itself stops unsolved (exit code 3)
+    let (code, out, err) = ocp(&[
+        "solve",
+        f.to_str().unwrap(),
+        "--solver",
+        "time_limit=1",
+        "--solver",
+        "max_iter=1",
+        "--json",
+    ]);
+    assert!(code == 0 || code == 3, "exit {code}: {err}");
+    let j: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let seed = j["seconds"]["seed"].as_f64().unwrap();
+    // the limit, plus each swarm's first population (10000 paths) and one
+    // iteration past the check; well below the unbounded run
+    assert!(seed < 10.0, "the seed took {seed} s");
+    assert_eq!(j["guess"], "pso");
+    std::fs::remove_dir_all(&dir).ok();
+}

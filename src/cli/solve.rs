@@ -245,7 +245,7 @@ pub fn seed_and_solve(
     quiet: bool,
 ) -> Result<(RefinedSolution, f64)> {
     let t_seed = Instant::now();
-    let guess = make_guess(model, kind, rng, quiet)?;
+    let guess = make_guess(model, kind, rng, quiet, opts.sqp.time_limit)?;
     let t_seed = t_seed.elapsed().as_secs_f64();
     let mut backend = qp::backend(&opts.qp).with_context(|| {
         format!(
@@ -259,11 +259,14 @@ pub fn seed_and_solve(
 }
 
 /// The initial guess named on the command line.
+/// The initial guess named on the command line; a swarm stops at
+/// `time_limit` seconds with its best path so far.
 pub fn make_guess<'a>(
     model: &'a dyn OcpModel,
     kind: &str,
     rng: Option<u64>,
     quiet: bool,
+    time_limit: f64,
 ) -> Result<InitialGuess<'a>> {
     Ok(match kind {
         "linear" => default_guess(model),
@@ -279,6 +282,7 @@ pub fn make_guess<'a>(
                 ps.rng = r;
             }
             ps.print = !quiet;
+            ps.time_limit = Some(time_limit);
             let seed = pso_seed(model, &ps)?;
             if !quiet {
                 eprintln!(

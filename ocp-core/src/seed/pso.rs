@@ -45,6 +45,11 @@ pub struct PsoSettings {
     pub stall_tol: f64,
     /// Print progress to stderr.
     pub print: bool,
+    /// Wall-clock seconds after which every swarm stops with its best path
+    /// so far (`None`: no limit). Only a limit that is reached makes the
+    /// seed depend on the machine's speed.
+    #[serde(default)]
+    pub time_limit: Option<f64>,
 }
 
 impl Default for PsoSettings {
@@ -65,6 +70,7 @@ impl Default for PsoSettings {
             stall: 30,
             stall_tol: 1e-3,
             print: false,
+            time_limit: None,
         }
     }
 }
@@ -419,6 +425,8 @@ pub fn pso_seed<'a>(
     // them is far less sensitive to the seed for the same wall time on two cores.
     let n = settings.particles.max(2);
     let swarms = settings.swarms.max(1);
+    let started = std::time::Instant::now();
+    let timed_out = std::sync::atomic::AtomicBool::new(false);
     let run_swarm = |sw: usize| -> (Vec<f64>, (f64, f64, f64)) {
         let seed = settings
             .rng
@@ -458,6 +466,13 @@ pub fn pso_seed<'a>(
         // the best fitness when the stall count was last reset
         let mut reference = gfit.0;
         for it in 0..settings.iterations {
+            if settings
+                .time_limit
+                .is_some_and(|l| started.elapsed().as_secs_f64() > l)
+            {
+                timed_out.store(true, std::sync::atomic::Ordering::Relaxed);
+                break;
+            }
             let frac = it as f64 / settings.iterations.max(1) as f64;
             let inertia =
                 settings.inertia_start + (settings.inertia_end - settings.inertia_start) * frac;
@@ -499,7 +514,6 @@ pub fn pso_seed<'a>(
         .map(|n| n.get())
         .unwrap_or(1)
         .clamp(1, swarms);
-    let started = std::time::Instant::now();
     let results: Vec<(Vec<f64>, (f64, f64, f64))> = if threads <= 1 {
         (0..swarms).map(run_swarm).collect()
     } else {
@@ -523,6 +537,12 @@ pub fn pso_seed<'a>(
         .into_iter()
         .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
         .ok_or_else(|| PsoError("the swarm produced no path".into()))?;
+    if settings.print && timed_out.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "pso: stopped at the time limit ({:.1} s) with the best paths so far",
+            started.elapsed().as_secs_f64()
+        );
+    }
     if settings.print && started.elapsed().as_secs_f64() > 0.5 {
         eprintln!(
             "pso: {swarms} swarms in {:.2} s, best fitness {:.4}",
