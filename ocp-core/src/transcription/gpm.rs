@@ -212,16 +212,11 @@ impl<'m> Gpm<'m> {
                     } else {
                         None
                     };
-                    // the refinement's back-off
-                    let b = mesh.intervals[interval]
-                        .state_backoff
-                        .get(component)
-                        .copied()
-                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi)
-                        .unwrap_or(0.0);
+                    // else the refinement's back-off
                     if let Some(f) = fixed {
                         (lo, hi) = (f, f);
-                    } else if b > 0.0 {
+                    } else {
+                        let b = mesh.intervals[interval].state_backoff.get(component);
                         (lo, hi) = backed_off(lo, hi, b);
                     }
                     (lo, hi, scale_of(v))
@@ -263,17 +258,8 @@ impl<'m> Gpm<'m> {
                 } => {
                     let (lo, hi) = (info.path[index].lower, info.path[index].upper);
                     // the refinement's back-off (not on equalities)
-                    let b = mesh.intervals[interval]
-                        .backoff
-                        .get(index)
-                        .copied()
-                        .filter(|b| b.is_finite() && *b > 0.0 && lo < hi)
-                        .unwrap_or(0.0);
-                    (cl[r], cu[r]) = if b > 0.0 {
-                        backed_off(lo, hi, b)
-                    } else {
-                        (lo, hi)
-                    };
+                    let b = mesh.intervals[interval].backoff.get(index);
+                    (cl[r], cu[r]) = backed_off(lo, hi, b);
                 }
                 RowLocation::Boundary(b) => {
                     cl[r] = info.boundary[b].lower;
@@ -949,8 +935,12 @@ impl<'m> Gpm<'m> {
 }
 
 /// `[lo + b, hi - b]` (an infinite side stays), or the middle of a band
-/// narrower than `2 b`.
-fn backed_off(lo: f64, hi: f64, b: f64) -> (f64, f64) {
+/// narrower than `2 b`; `[lo, hi]` itself without a positive finite `b`
+/// (the mesh has none for this constraint) or for an equality.
+fn backed_off(lo: f64, hi: f64, b: Option<&f64>) -> (f64, f64) {
+    let Some(&b) = b.filter(|b| b.is_finite() && **b > 0.0 && lo < hi) else {
+        return (lo, hi);
+    };
     let l = if lo.is_finite() { lo + b } else { lo };
     let h = if hi.is_finite() { hi - b } else { hi };
     if l > h {
