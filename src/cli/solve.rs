@@ -514,8 +514,8 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
 }
 
 /// Hints on scaling: a state or control that the transcription leaves
-/// unscaled (no `scale`, and no finite bounds on both sides to derive one
-/// from) but whose values reach beyond 100. The SQP works on the unknowns
+/// unscaled (`gpm::variable_scale`: no `scale`, and no finite bounds on
+/// both sides to derive one from) but whose values reach beyond 100. The SQP works on the unknowns
 /// as they are; at that size its steps and tolerances fit them poorly (a
 /// vertical ascent in SI units, velocity up to 1600 m/s, stopped at 300
 /// iterations; with bounds on the velocity it took 18).
@@ -524,37 +524,31 @@ pub fn scale_notes(
     sol: &ocp_core::solve::OcpSolution,
     scaling: bool,
 ) -> Vec<String> {
+    use ocp_core::transcription::interpolation::TrajectoryInterval;
     let info = model.info();
-    let unscaled = |v: &ocp_core::problem::VariableInfo| {
-        v.scale.is_none() && !(scaling && v.lower.is_finite() && v.upper.is_finite())
+    let tr = &sol.trajectory;
+    // the largest |value| of component c over every interval's rows
+    let largest = |rows: fn(&TrajectoryInterval) -> &[Vec<f64>], c: usize| {
+        tr.intervals
+            .iter()
+            .flat_map(|iv| rows(iv).iter().map(move |r| r[c].abs()))
+            .fold(0.0f64, f64::max)
     };
+    let states = info.states.iter().enumerate().map(|(c, v)| {
+        let big = largest(|iv| &iv.states, c).max(tr.final_state[c].abs());
+        (v, big)
+    });
+    let controls = info.controls.iter().enumerate();
+    let controls = controls.map(|(c, v)| (v, largest(|iv| &iv.controls, c)));
     let mut notes = Vec::new();
-    let mut check = |v: &ocp_core::problem::VariableInfo, big: f64| {
-        if unscaled(v) && big > 100.0 {
+    for (v, big) in states.chain(controls) {
+        if ocp_core::transcription::gpm::variable_scale(v, scaling).is_none() && big > 100.0 {
             notes.push(format!(
                 "'{}' reaches {big:.3e} with no bounds or scale to scale it by: give it `scale {:.0e}` or bounds if the solver struggles",
                 v.name,
                 10f64.powf(big.log10().floor())
             ));
         }
-    };
-    for (c, v) in info.states.iter().enumerate() {
-        let big = sol
-            .trajectory
-            .intervals
-            .iter()
-            .flat_map(|iv| iv.states.iter().map(move |r| r[c].abs()))
-            .fold(sol.trajectory.final_state[c].abs(), f64::max);
-        check(v, big);
-    }
-    for (c, v) in info.controls.iter().enumerate() {
-        let big = sol
-            .trajectory
-            .intervals
-            .iter()
-            .flat_map(|iv| iv.controls.iter().map(move |r| r[c].abs()))
-            .fold(0.0f64, f64::max);
-        check(v, big);
     }
     notes
 }

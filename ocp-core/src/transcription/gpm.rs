@@ -186,16 +186,7 @@ impl<'m> Gpm<'m> {
         let mut xl = vec![f64::NEG_INFINITY; n];
         let mut xu = vec![f64::INFINITY; n];
         let scale_of = |v: &crate::problem::VariableInfo| -> f64 {
-            if let Some(s) = v.scale {
-                return s;
-            }
-            if settings.scaling && v.lower.is_finite() && v.upper.is_finite() {
-                let m = v.lower.abs().max(v.upper.abs());
-                if m > 0.0 {
-                    return m;
-                }
-            }
-            1.0
+            variable_scale(v, settings.scaling).unwrap_or(1.0)
         };
         for j in 0..n {
             let (lo, hi, s) = match layout.locate_var(j).unwrap() {
@@ -932,6 +923,17 @@ impl<'m> Gpm<'m> {
     fn node_of_row(&self, k: usize, i: usize) -> Option<&Node> {
         self.nodes.iter().find(|n| n.k == k && n.i == i)
     }
+}
+
+/// The scale the transcription divides a variable by: its declared
+/// `scale`, else (with `scaling` on) its largest finite bound magnitude
+/// when both bounds are finite; `None` when it stays unscaled (1).
+pub fn variable_scale(v: &crate::problem::VariableInfo, scaling: bool) -> Option<f64> {
+    if v.scale.is_some() {
+        return v.scale;
+    }
+    let m = v.lower.abs().max(v.upper.abs());
+    (scaling && v.lower.is_finite() && v.upper.is_finite() && m > 0.0).then_some(m)
 }
 
 /// `[lo + b, hi - b]` (an infinite side stays), or the middle of a band
