@@ -584,11 +584,7 @@ pub fn pso_seed<'a>(
                 .iter()
                 .map(|&(_, par)| {
                     let (_, tan) = spline.eval(par);
-                    let raw = tan[1].atan2(tan[0]);
-                    let v = match prev {
-                        Some(p) => raw + (2.0 * PI) * ((p - raw) / (2.0 * PI)).round(),
-                        None => raw,
-                    };
+                    let v = nearest_branch(tan[1].atan2(tan[0]), prev);
                     prev = Some(v);
                     v
                 })
@@ -615,12 +611,8 @@ pub fn pso_seed<'a>(
             x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
         }
         if let Some(h) = heading {
-            let raw = tan[1].atan2(tan[0]);
             // the branch of the table's value next to this point
-            let v = match unwrapped.get(k) {
-                Some(&near) => raw + (2.0 * PI) * ((near - raw) / (2.0 * PI)).round(),
-                None => raw,
-            };
+            let v = nearest_branch(tan[1].atan2(tan[0]), unwrapped.get(k).copied());
             x[h] = v.clamp(states_info[h].lower, states_info[h].upper);
         }
         (x, u)
@@ -635,6 +627,14 @@ pub fn pso_seed<'a>(
         violation: gfit.2,
         fitness: gfit.0,
     })
+}
+
+/// The angle `raw + 2 pi k` nearest to `near` (`raw` itself without one).
+fn nearest_branch(raw: f64, near: Option<f64>) -> f64 {
+    match near {
+        Some(p) => raw + (2.0 * PI) * ((p - raw) / (2.0 * PI)).round(),
+        None => raw,
+    }
 }
 
 #[cfg(test)]
