@@ -450,7 +450,8 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
             z
         };
         let mut t_draw = 0.5 * (sol.trajectory.t0 + sol.trajectory.tf);
-        if path_depends_on_more_than(model, ix, iy, heading) {
+        let moving = path_depends_on_more_than(model, ix, iy, heading);
+        if moving {
             let mut worst = f64::INFINITY;
             for ((t, x), u) in d.t.iter().zip(&d.x).zip(&d.u) {
                 model.point(&point_at(*t, x, u), &mut outv);
@@ -462,13 +463,12 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
                     }
                 }
             }
-            snapshot = Some((t_draw, sol.trajectory.state_at(t_draw)));
         }
-        let mut z = point_at(
-            t_draw,
-            &sol.trajectory.state_at(t_draw),
-            &sol.trajectory.control_at(t_draw),
-        );
+        let x_draw = sol.trajectory.state_at(t_draw);
+        let mut z = point_at(t_draw, &x_draw, &sol.trajectory.control_at(t_draw));
+        if moving {
+            snapshot = Some((t_draw, x_draw));
+        }
         let headings: Vec<f64> = match heading {
             Some(_) => (0..8)
                 .map(|k| -std::f64::consts::PI + k as f64 * std::f64::consts::PI / 4.0)
