@@ -431,6 +431,7 @@ fn solve_ldl(
     }
     let first = x.clone();
     let bnorm = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let mut last = f64::INFINITY;
     for _ in 0..20 {
         let kx = mul(&x);
         let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
@@ -441,6 +442,13 @@ fn solve_ldl(
         if rn <= 1e-12 * (1.0 + bnorm) {
             return Some(x);
         }
+        // diverging: the factorization without pivoting lost too many
+        // digits (on the AUV's Newton systems the residual grew tenfold a
+        // round, where the LU then solved them to 1e-14)
+        if rn > 2.0 * last {
+            break;
+        }
+        last = rn;
         f.solve(&mut r);
         x.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
         if !x.iter().all(|v| v.is_finite()) {

@@ -225,6 +225,10 @@ pub fn solve(
     let mut last_step = (0.0, 0.0);
     let mut flags = String::new();
     let mut prev_act: Option<ActiveSet> = None;
+    // the active set of the last iteration's Newton step, if it took one
+    let mut newton_act: Option<ActiveSet> = None;
+    // the largest of the KKT errors at the last iteration
+    let mut last_err = f64::INFINITY;
     // ends the solve with `status` and the best iterate seen
     macro_rules! stop_best {
         ($status:expr, $message:expr) => {{
@@ -364,19 +368,104 @@ pub fn solve(
         }
         hess.fill(elements, &hvals, settings.min_eigenvalue + mu);
 
+        // --- filter line search (Waechter and Biegler): a trial point is
+        // taken when it is acceptable to the filter and improves the
+        // violation or the objective enough; when the step promises descent
+        // and the point is nearly feasible, the Armijo condition on f decides.
+        // A second-order correction is tried before the full step is cut.
+        let theta_max = 1e4 * theta0.max(1.0);
+        let theta_min = 1e-4 * theta0.max(1.0);
+        let eta = settings.armijo;
+        let (gamma_t, gamma_f) = (1e-5, 1e-5);
+        let trial = |d: &[f64], alpha: f64| -> Option<(Point, f64)> {
+            let xt: Vec<f64> = (0..n)
+                .map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j]))
+                .collect();
+            let p = eval(xt).ok()?;
+            let (th, _) = violation(&p.c, &cl, &cu);
+            (th.is_finite() && p.f.is_finite()).then_some((p, th))
+        };
+        // Some(f_type) when the trial point may be taken
+        let judge = |th: f64, f: f64, alpha: f64, gd: f64| -> Option<bool> {
+            if restoring {
+                return (th <= (1.0 - 1e-4 * alpha) * theta).then_some(false);
+            }
+            if th > theta_max || !filter_accepts(&filter, th, f) {
+                return None;
+            }
+            let switching = gd < 0.0 && alpha * (-gd).powf(2.3) > theta.powf(1.1);
+            if switching && theta <= theta_min {
+                return (f <= cur.f + eta * alpha * gd).then_some(true);
+            }
+            (th <= (1.0 - gamma_t) * theta || f <= cur.f - gamma_f * theta).then_some(false)
+        };
+        // Newton's step on an active set (a few rounds of changes to it),
+        // if it fits the box and the line search takes it in full
+        let newton_on =
+            |act: &mut ActiveSet, bound: f64| -> Option<(Point, Vec<f64>, bool, Vec<f64>)> {
+                let mut step = None;
+                for _ in 0..NEWTON_ROUNDS {
+                    if act.changes > NEWTON_CHANGES {
+                        break;
+                    }
+                    match newton_step(
+                        &hess_raw.assembler.matrix,
+                        &g,
+                        &jac.matrix,
+                        &cur.c,
+                        (&cl, &cu),
+                        &cur.x,
+                        (&xl, &xu),
+                        act,
+                    ) {
+                        Ok(s) => {
+                            step = Some(s);
+                            break;
+                        }
+                        Err(true) => continue,
+                        Err(false) => break,
+                    }
+                }
+                let (de, le) = step?;
+                if norm_inf(&de) > bound {
+                    return None;
+                }
+                let (p, th) = trial(&de, 1.0)?;
+                let f_type = judge(th, p.f, 1.0, dot(&g, &de))?;
+                Some((p, le, f_type, de))
+            };
+        // after an accepted Newton step the next one is tried first, on the
+        // active set that step ended with: when the line search takes it,
+        // no QP is solved this iteration (each QP costs 10-12
+        // factorizations, a Newton step one)
+        let mut early = None;
+        let err = pr.max(du).max(comp);
+        let converging = err <= 0.1 * last_err;
+        last_err = err;
+        if let (true, Some(prev)) = (try_newton && converging && !restoring, newton_act.take()) {
+            let mut act = prev;
+            act.changes = 0;
+            act.pinned_rows.iter_mut().for_each(|p| *p = false);
+            act.pinned_vars.iter_mut().for_each(|p| *p = false);
+            if let Some(found) = newton_on(&mut act, settings.initial_step_bound) {
+                early = Some((found, act));
+            }
+        }
         // --- the step: the QP (elastic with the penalty nu when its
         // constraints are inconsistent) inside the safety box, cut tenfold
         // while the QP has no usable answer
         let lo: Vec<f64> = (0..m).map(|i| cl[i] - cur.c[i]).collect();
         let hi: Vec<f64> = (0..m).map(|i| cu[i] - cur.c[i]).collect();
         let mut qp_message = String::new();
-        let mut found: Option<(Vec<f64>, Vec<f64>, bool)> = None;
+        let mut found: Option<(Vec<f64>, Vec<f64>, bool)> = early
+            .as_ref()
+            .map(|((_, le, _, de), _)| (de.clone(), le.clone(), false));
         let mut bound = settings.initial_step_bound;
         // the restoration's elastic QP weighs the objective next to nothing
         let mut nu_restore = 1e6;
         let mut lb: Vec<f64> = vec![];
         let mut ub: Vec<f64> = vec![];
-        for _ in 0..6 {
+        for _ in 0..if found.is_some() { 0 } else { 6 } {
             lb = (0..n).map(|j| (xl[j] - cur.x[j]).max(-bound)).collect();
             ub = (0..n).map(|j| (xu[j] - cur.x[j]).min(bound)).collect();
             match qp_step(
@@ -429,88 +518,36 @@ pub fn solve(
         } else {
             infeasible_steps = 0;
         }
-        // --- filter line search (Waechter and Biegler): a trial point is
-        // taken when it is acceptable to the filter and improves the
-        // violation or the objective enough; when the step promises descent
-        // and the point is nearly feasible, the Armijo condition on f decides.
-        // A second-order correction is tried before the full step is cut.
         let gd = dot(&g, &d);
-        let theta_max = 1e4 * theta0.max(1.0);
-        let theta_min = 1e-4 * theta0.max(1.0);
-        let eta = settings.armijo;
-        let (gamma_t, gamma_f) = (1e-5, 1e-5);
-        let trial = |d: &[f64], alpha: f64| -> Option<(Point, f64)> {
-            let xt: Vec<f64> = (0..n)
-                .map(|j| (cur.x[j] + alpha * d[j]).max(xl[j]).min(xu[j]))
-                .collect();
-            let p = eval(xt).ok()?;
-            let (th, _) = violation(&p.c, &cl, &cu);
-            (th.is_finite() && p.f.is_finite()).then_some((p, th))
-        };
-        // Some(f_type) when the trial point may be taken
-        let judge = |th: f64, f: f64, alpha: f64, gd: f64| -> Option<bool> {
-            if restoring {
-                return (th <= (1.0 - 1e-4 * alpha) * theta).then_some(false);
-            }
-            if th > theta_max || !filter_accepts(&filter, th, f) {
-                return None;
-            }
-            let switching = gd < 0.0 && alpha * (-gd).powf(2.3) > theta.powf(1.1);
-            if switching && theta <= theta_min {
-                return (f <= cur.f + eta * alpha * gd).then_some(true);
-            }
-            (th <= (1.0 - gamma_t) * theta || f <= cur.f - gamma_f * theta).then_some(false)
-        };
         let tiny = norm_inf(&d) <= 1e-14 * (1.0 + norm_inf(&cur.x));
         let mut accepted: Option<(Point, Vec<f64>, f64, bool)> = None;
-        // the QP's active set, and whether it has settled: Newton's step on
-        // an active set that is still moving is rarely accepted, and an
-        // accepted one can be far off (from the PSO seed one took tf to its
-        // bound with violations of 6e3); each attempt costs factorizations
-        let qp_act = (!elastic && !restoring)
-            .then(|| ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu)));
-        let settled = match (&qp_act, &prev_act) {
-            (Some(a), Some(p)) => a.differences(p) <= SETTLED_CHANGES,
-            _ => false,
-        };
-        if let (true, Some(qa)) = (try_newton && settled && !tiny, &qp_act) {
-            let mut act = qa.clone();
-            // a few rounds of active-set changes, then the step or nothing
-            let mut step = None;
-            for _ in 0..NEWTON_ROUNDS {
-                if act.changes > NEWTON_CHANGES {
-                    break;
-                }
-                match newton_step(
-                    &hess_raw.assembler.matrix,
-                    &g,
-                    &jac.matrix,
-                    &cur.c,
-                    (&cl, &cu),
-                    &cur.x,
-                    (&xl, &xu),
-                    &mut act,
-                ) {
-                    Ok(s) => {
-                        step = Some(s);
-                        break;
-                    }
-                    Err(true) => continue,
-                    Err(false) => break,
+        if let Some(((p, le, f_type, _), act)) = early {
+            flags.push('n');
+            accepted = Some((p, le, 1.0, f_type));
+            prev_act = Some(act.clone());
+            newton_act = Some(act);
+        } else {
+            // the QP's active set, and whether it has settled: Newton's step on
+            // an active set that is still moving is rarely accepted, and an
+            // accepted one can be far off (from the PSO seed one took tf to its
+            // bound with violations of 6e3); each attempt costs factorizations
+            let qp_act = (!elastic && !restoring).then(|| {
+                ActiveSet::of_qp(&cur.c, &jd, (&cl, &cu), &lam_qp, &cur.x, &d, (&xl, &xu))
+            });
+            let settled = match (&qp_act, &prev_act) {
+                (Some(a), Some(p)) => a.differences(p) <= SETTLED_CHANGES,
+                _ => false,
+            };
+            if let (true, Some(qa)) = (try_newton && settled && !tiny, &qp_act) {
+                let mut act = qa.clone();
+                if let Some((p, le, f_type, _)) = newton_on(&mut act, bound) {
+                    flags.push('n');
+                    accepted = Some((p, le, 1.0, f_type));
+                    newton_act = Some(act);
                 }
             }
-            if let Some((de, le)) = step {
-                if norm_inf(&de) <= bound {
-                    if let Some((p, th)) = trial(&de, 1.0) {
-                        if let Some(f_type) = judge(th, p.f, 1.0, dot(&g, &de)) {
-                            flags.push('n');
-                            accepted = Some((p, le, 1.0, f_type));
-                        }
-                    }
-                }
-            }
+            prev_act = qp_act;
         }
-        prev_act = qp_act;
         let mut alpha = 1.0;
         while accepted.is_none() && alpha >= 1e-8 {
             if let Some((p, th)) = trial(&d, alpha) {
