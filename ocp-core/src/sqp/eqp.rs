@@ -11,8 +11,9 @@
 //! [ A  0  ] [ lambda ] = - [ c_A - b ]
 //! ```
 //!
-//! solved with a sparse LDL' (QDLDL, AMD ordering, iterative refinement;
-//! faer's sparse LU when that fails). Near a minimizer that satisfies the
+//! solved with a sparse LDL' (QDLDL, AMD ordering, iterative refinement),
+//! or a dense Bunch-Kaufman factorization when the system is dense or the
+//! LDL' fails. Near a minimizer that satisfies the
 //! second-order conditions this is the step of a quadratically convergent
 //! method. The SQP takes it only when it keeps every inactive linearized
 //! constraint satisfied, gives multipliers of the right signs, and is
@@ -291,15 +292,27 @@ fn wrong_sign(side: i8, v: f64, scale: f64) -> bool {
     }
 }
 
-/// Largest KKT system handed to the sparse LU.
-const LU_MAX_DIM: usize = 1500;
+/// Largest KKT system given to a pivoted factorization (dense, or the
+/// sparse LU).
+const PIVOTED_MAX_DIM: usize = 1500;
+/// Share of nonzeros above which a KKT system goes to the dense
+/// factorization first: the single-interval AUV's Newton systems (dimension
+/// 650-760) have 7-9%, and the sparse LDL' without pivoting failed on 12 of
+/// their 15 (the residual of its refinement grew tenfold a round), at 8 ms
+/// an attempt before the fallback; the multi-interval ones of the
+/// validation suite have 0.4-3%.
+const DENSE_SHARE: f64 = 0.05;
 
 /// Solves `[H A'; A -eps I] [d; y] = rhs`, where `h` holds the triplets of
 /// `H` (both triangles, over the `n` unknowns) and `A` stacks the Jacobian
-/// rows `rows`: by [`solve_ldl`], else (up to [`LU_MAX_DIM`]) by sparse LU.
-/// The tiny `eps` keeps the LU away from exact zeros on the diagonal without
-/// changing the answer measurably. None when the matrix is singular or the
-/// answer not finite.
+/// rows `rows`: by [`solve_ldl`] (sparse, no pivoting), else (up to
+/// [`PIVOTED_MAX_DIM`]) by faer's sparse LU; a system with more than
+/// [`DENSE_SHARE`] nonzeros goes to [`solve_dense`] (Bunch-Kaufman
+/// pivoting) first, and not to the LU. (The dense factorization of the
+/// sparse multi-interval systems cost Goddard 0.2 s more than the LU.)
+/// The tiny `eps` keeps the pivots away from exact zeros without changing
+/// the answer measurably. None when the matrix is singular or the answer
+/// not finite.
 fn solve_kkt(
     mut h: Vec<Triplet<usize, usize, f64>>,
     jac: &Csc,
@@ -331,15 +344,23 @@ fn solve_kkt(
     for k in 0..na {
         h.push(Triplet::new(n + k, n + k, -eps));
     }
+    let small = dim <= PIVOTED_MAX_DIM;
+    let dense = small && h.len() as f64 >= DENSE_SHARE * (dim * dim) as f64;
+    if dense {
+        if let Some(x) = solve_dense(&h, dim, rhs) {
+            return Some(x);
+        }
+    }
     if let Some(x) = solve_ldl(&h, dim, n, rhs) {
         return Some(x);
     }
-    // the LU's column ordering fills large KKT systems badly (seconds per
-    // factorization at a few hundred nodes), and where the LDL' fails on
-    // them the system is nearly singular and its Newton step is rarely
-    // accepted: measured over the validation suite and the AUV, skipping it
-    // above this size changed no result and cut Dubins from 6.2 s to 1.5 s
-    if dim > LU_MAX_DIM {
+    // a pivoted factorization of a large system costs seconds (the sparse
+    // LU's column ordering fills them badly, the dense one is cubic), and
+    // where the LDL' fails on them the system is nearly singular and its
+    // Newton step is rarely accepted: measured over the validation suite
+    // and the AUV, skipping it above this size changed no result and cut
+    // Dubins from 6.2 s to 1.5 s
+    if dense || !small {
         return None;
     }
     let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &h).ok()?;
@@ -350,6 +371,30 @@ fn solve_kkt(
     out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
+/// The KKT system as a dense matrix: Bunch-Kaufman L B L' (faer's, with
+/// pivoting, so a variable without curvature is no zero pivot) and two
+/// rounds of iterative refinement. None unless the residual is below 1e-9
+/// relative to the right-hand side.
+fn solve_dense(h: &[Triplet<usize, usize, f64>], dim: usize, rhs: &[f64]) -> Option<Vec<f64>> {
+    let mut a = faer::Mat::<f64>::zeros(dim, dim);
+    for t in h {
+        a[(t.row, t.col)] += t.val;
+    }
+    let f = a.lblt(faer::Side::Lower);
+    let b = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
+    let mut x = f.solve(&b);
+    for _ in 0..2 {
+        let r = &b - &a * &x;
+        x += f.solve(&r);
+    }
+    let r = &b - &a * &x;
+    let rn = (0..dim).fold(0.0f64, |m, i| m.max(r[(i, 0)].abs()));
+    let bn = rhs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let out: Vec<f64> = (0..dim).map(|i| x[(i, 0)]).collect();
+    // (f64::max ignores NaN: the finiteness is checked on its own)
+    (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + bn)).then_some(out)
+}
+
 /// The symmetric KKT system by a sparse LDL' factorization (QDLDL, with
 /// AMD ordering and no pivoting) of the matrix with `+-1e-7` added to the
 /// diagonal, then iterative refinement against the exact matrix. When the
@@ -357,7 +402,7 @@ fn solve_kkt(
 /// solution is returned if it solves the regularized system accurately. A
 /// symmetric ordering keeps the fill of the banded multi-interval KKT
 /// systems small, where an unsymmetric LU's column ordering did not. None
-/// otherwise: the caller then uses the LU.
+/// otherwise: the caller then uses the dense pivoted factorization.
 fn solve_ldl(
     h: &[Triplet<usize, usize, f64>],
     dim: usize,
@@ -416,7 +461,7 @@ fn solve_ldl(
         .build()
         .ok()?;
     // a zero pivot: the active set is degenerate (more active constraints
-    // than unknowns, or dependent ones); the LU copes better
+    // than unknowns, or dependent ones); the pivoted one copes better
     let mut f = QDLDLFactorisation::new(&kr, Some(settings)).ok()?;
     let mul = |x: &[f64]| {
         let mut y = vec![0.0; dim];
@@ -444,7 +489,7 @@ fn solve_ldl(
         }
         // diverging: the factorization without pivoting lost too many
         // digits (on the AUV's Newton systems the residual grew tenfold a
-        // round, where the LU then solved them to 1e-14)
+        // round, where a pivoted LU then solved them to 1e-14)
         if rn > 2.0 * last {
             break;
         }
@@ -466,7 +511,7 @@ fn solve_ldl(
     // nearly singular (no curvature along a control that enters linearly,
     // dependent active constraints): the regularized (proximal) step, if
     // the factorization solved its own system accurately (no pivoting can
-    // be unstable; then the LU)
+    // be unstable; then the pivoted one)
     let mut kx = mul(&first);
     for j in 0..dim {
         kx[j] += if j < n { DELTA } else { -DELTA } * first[j];
@@ -530,6 +575,25 @@ mod tests {
         assert!(act.pinned_vars[0] && act.changes == 1);
         let (d, _) = round(&mut act).expect("the second round settles");
         assert!((d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_dense_system_without_curvature_is_solved_with_pivoting() {
+        // H = 0: the first pivot of an LDL' without pivoting is zero.
+        // [0 0 1 1; 0 0 1 -1; 1 1 0 0; 1 -1 0 0] [d; y] = [1, 2, 3, 1]
+        // gives d = (2, 1) from the rows and y = (1.5, -0.5) from the columns
+        let jac = Csc {
+            nrows: 2,
+            ncols: 2,
+            colptr: vec![0, 2, 4],
+            rowval: vec![0, 1, 0, 1],
+            nzval: vec![1.0, 1.0, 1.0, -1.0],
+        };
+        let x = solve_kkt(Vec::new(), &jac, &[0, 1], 0.0, &[1.0, 2.0, 3.0, 1.0])
+            .expect("a nonsingular system");
+        for (a, b) in x.iter().zip([2.0, 1.0, 1.5, -0.5]) {
+            assert!((a - b).abs() < 1e-12, "{x:?}");
+        }
     }
 
     #[test]
