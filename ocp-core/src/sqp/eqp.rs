@@ -11,9 +11,9 @@
 //! [ A  0  ] [ lambda ] = - [ c_A - b ]
 //! ```
 //!
-//! solved with a sparse LDL' (QDLDL, AMD ordering, iterative refinement),
-//! or a dense Bunch-Kaufman factorization when the system is dense or the
-//! LDL' fails. Near a minimizer that satisfies the
+//! solved with a sparse LDL' (QDLDL, AMD ordering, iterative refinement;
+//! faer's sparse LU when that fails), or first with a dense Bunch-Kaufman
+//! factorization when the system is dense. Near a minimizer that satisfies the
 //! second-order conditions this is the step of a quadratically convergent
 //! method. The SQP takes it only when it keeps every inactive linearized
 //! constraint satisfied, gives multipliers of the right signs, and is
@@ -300,7 +300,7 @@ const PIVOTED_MAX_DIM: usize = 1500;
 /// 650-760) have 7-9%, and the sparse LDL' without pivoting failed on 12 of
 /// their 15 (the residual of its refinement grew tenfold a round), at 8 ms
 /// an attempt before the fallback; the multi-interval ones of the
-/// validation suite have 0.4-3%.
+/// validation suite have 0.3-4.8%.
 const DENSE_SHARE: f64 = 0.05;
 
 /// Solves `[H A'; A -eps I] [d; y] = rhs`, where `h` holds the triplets of
@@ -402,7 +402,7 @@ fn solve_dense(h: &[Triplet<usize, usize, f64>], dim: usize, rhs: &[f64]) -> Opt
 /// solution is returned if it solves the regularized system accurately. A
 /// symmetric ordering keeps the fill of the banded multi-interval KKT
 /// systems small, where an unsymmetric LU's column ordering did not. None
-/// otherwise: the caller then uses the dense pivoted factorization.
+/// otherwise: the caller then uses a pivoted factorization.
 fn solve_ldl(
     h: &[Triplet<usize, usize, f64>],
     dim: usize,
