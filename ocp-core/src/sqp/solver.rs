@@ -220,6 +220,8 @@ pub fn solve(
     // model is poor (steps cut back), driven to zero by full steps
     let mut mu: f64 = 10.0;
     let mut restore_from = 0.0;
+    // whether the restoration started within the constraint tolerance
+    let mut restore_feasible = false;
     let theta0 = violation(&cur.c, &cl, &cu).0;
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None; // (theta, f, x, lambda)
     let mut last_step = (0.0, 0.0);
@@ -597,17 +599,24 @@ pub fn solve(
                 filter.push((theta, cur.f));
                 restoring = true;
                 restore_from = theta;
+                restore_feasible = pr <= settings.constr_tol;
                 flags.push('R');
                 continue;
             }
+            // a restoration that started within the constraint tolerance
+            // says nothing about infeasibility: its failure there was
+            // reported as LocallyInfeasible (the AUV's ninth hp mesh, from a
+            // violation of 7e-13)
             stop_best!(
-                if restoring {
+                if restoring && !restore_feasible {
                     SqpStatus::LocallyInfeasible
                 } else {
                     SqpStatus::LineSearchFailed
                 },
-                Some(if restoring {
+                Some(if restoring && !restore_feasible {
                     "the feasibility restoration found no point that reduces the violation".into()
+                } else if restoring {
+                    "the line search found no acceptable point along the step, and the restoration none with a smaller violation (the point satisfies the constraints to the tolerance)".into()
                 } else {
                     "the line search found no acceptable point along the step".into()
                 })
