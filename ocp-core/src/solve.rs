@@ -219,7 +219,15 @@ pub fn solve_refined(
             );
         }
         history.push(e);
-        if !sol.status.is_success() {
+        // a finer mesh's solve that stalled in its line search at a point
+        // meeting the constraints (the AUV's ninth mesh: violation 7e-13,
+        // dual infeasibility 2e-6 against tol 1e-8) is still the better
+        // start for the next mesh: the refinement goes on from it, and the
+        // last mesh solved stays the answer if no later one is
+        let stalled = sol.status == crate::sqp::SqpStatus::LineSearchFailed
+            && sol.max_violation <= opts.sqp.constr_tol
+            && last_good.is_some();
+        if !sol.status.is_success() && !stalled {
             // the previous mesh's solution is the answer, if there is one
             let outcome = if sol.status == crate::sqp::SqpStatus::TimeLimit && last_good.is_some() {
                 MeshOutcome::TimeLimit
@@ -262,7 +270,10 @@ pub fn solve_refined(
         } else {
             solve(model, guess, &opts, qp)?
         };
-        last_good = Some(std::mem::replace(&mut sol, next_sol));
+        let previous = std::mem::replace(&mut sol, next_sol);
+        if !stalled {
+            last_good = Some(previous);
+        }
     }
 }
 
