@@ -1,7 +1,7 @@
 //! End to end: `ocp solve` on problems with closed-form optima.
 
 mod common;
-use common::{ocp, solve_json};
+use common::{ocp, scratch_dir, solve_json};
 
 #[test]
 fn brachistochrone_reaches_the_cycloid_time() {
@@ -107,8 +107,7 @@ fn out_dir_files_exist_parse_and_restart_a_solve() {
 
 #[test]
 fn bad_guess_files_and_unwritable_out_give_clear_errors() {
-    let dir = std::env::temp_dir().join(format!("ocp-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("bad");
     let bad = dir.join("bad.json");
     std::fs::write(&bad, "{ not json").unwrap();
     let (code, _, err) = ocp(&[
@@ -356,8 +355,7 @@ fn the_pso_seed_dodges_a_moving_obstacle_where_it_is() {
 /// gives (10 - 0.8 t, 5), and the ring is where the dense path is then.
 #[test]
 fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
-    let dir = std::env::temp_dir().join(format!("ocp-moving-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("moving");
     let model = dir.join("moving.ocp");
     std::fs::write(&model, MOVING).unwrap();
     let out = dir.join("out");
@@ -429,8 +427,7 @@ fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
 /// bounds on x there is nothing to say.
 #[test]
 fn an_unscaled_large_state_gets_a_note() {
-    let dir = std::env::temp_dir().join(format!("ocp-scale-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("scale");
     let text = |x_decl: &str| {
         format!(
             "time t in [0, 1];\nstates {{ {x_decl} }}\ncontrols {{ u in [-1, 1]; }}\n\
@@ -483,8 +480,7 @@ fn the_seeded_heading_is_continuous_through_pi() {
         .map(|w| (w[1] - w[0]).abs())
         .fold(0.0, f64::max);
     assert!(jump < 0.5, "the heading guess jumps by {jump}");
-    let dir = std::env::temp_dir().join(format!("ocp-west-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("west");
     let f = dir.join("west.ocp");
     std::fs::write(&f, text).unwrap();
     let j = solve_json(&[f.to_str().unwrap()]);
@@ -499,8 +495,7 @@ fn the_seeded_heading_is_continuous_through_pi() {
 /// name; a file that cannot be written is refused before the solve.
 #[test]
 fn the_output_option_writes_the_solution_file() {
-    let dir = std::env::temp_dir().join(format!("ocp-output-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("output");
     let csv = dir.join("bd.csv");
     let (code, out, err) = ocp(&[
         "solve",
@@ -558,8 +553,7 @@ fn the_output_option_writes_the_solution_file() {
 /// a limit of 1 s (release, this machine).
 #[test]
 fn the_swarm_stops_at_the_time_limit() {
-    let dir = std::env::temp_dir().join(format!("ocp-swarm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("swarm");
     let car = std::fs::read_to_string("models/car.ocp").unwrap();
     let big = car.replace(
         "    speed   = 5;",

@@ -26,3 +26,11 @@ pub fn solve_json(args: &[&str]) -> serde_json::Value {
     assert_eq!(code, 0, "exit {code}\n{stdout}\n{stderr}");
     serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"))
 }
+
+/// A fresh directory `<tmp>/ocp-NAME-<pid>` for one test's files.
+#[allow(dead_code)] // not every test crate writes files
+pub fn scratch_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("ocp-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
