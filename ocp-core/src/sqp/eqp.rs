@@ -19,7 +19,7 @@
 //! constraint satisfied, gives multipliers of the right signs, and is
 //! accepted by the line search; otherwise it falls back to the QP's step.
 
-use crate::sparse::Csc;
+use crate::sparse::{norm_inf, Csc};
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 
@@ -184,7 +184,7 @@ pub fn newton_step(
     }
     let mut changed = false;
     let mut lambda = vec![0.0; m];
-    let scale = 1.0 + sol[nf..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = 1.0 + norm_inf(&sol[nf..]);
     for (k, &i) in rows.iter().enumerate() {
         let y = sol[nf + k];
         if !active.pinned_rows[i] && wrong_sign(active.rows[i], y, scale) {
@@ -389,7 +389,7 @@ fn solve_dense(h: &[Triplet<usize, usize, f64>], dim: usize, rhs: &[f64]) -> Opt
     }
     let r = &b - &a * &x;
     let rn = (0..dim).fold(0.0f64, |m, i| m.max(r[(i, 0)].abs()));
-    let bn = rhs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let bn = norm_inf(rhs);
     let out: Vec<f64> = (0..dim).map(|i| x[(i, 0)]).collect();
     // (f64::max ignores NaN: the finiteness is checked on its own)
     (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + bn)).then_some(out)
@@ -475,12 +475,12 @@ fn solve_ldl(
         return None;
     }
     let first = x.clone();
-    let bnorm = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let bnorm = norm_inf(rhs);
     let mut last = f64::INFINITY;
     for _ in 0..20 {
         let kx = mul(&x);
         let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
-        let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let rn = norm_inf(&r);
         if !rn.is_finite() {
             return None;
         }
