@@ -177,6 +177,14 @@ impl PathSpline {
 
     /// Position and first derivative at parameter `u` in `[0, span]`.
     pub fn eval(&self, u: f64) -> (Vec<f64>, Vec<f64>) {
+        let dim = self.coords.len();
+        let (mut p, mut dp) = (vec![0.0; dim], vec![0.0; dim]);
+        self.eval_into(u, &mut p, &mut dp);
+        (p, dp)
+    }
+
+    /// [`PathSpline::eval`] into `p` and `dp` (one entry per dimension).
+    fn eval_into(&self, u: f64, p: &mut [f64], dp: &mut [f64]) {
         let u = u.clamp(0.0, self.span());
         let i = self
             .s
@@ -186,33 +194,46 @@ impl PathSpline {
         let h = s1 - s0;
         let a = (s1 - u) / h;
         let b = (u - s0) / h;
-        let mut p = Vec::with_capacity(self.coords.len());
-        let mut dp = Vec::with_capacity(self.coords.len());
-        for (y, m) in &self.coords {
-            p.push(
-                a * y[i - 1]
-                    + b * y[i]
-                    + ((a * a * a - a) * m[i - 1] + (b * b * b - b) * m[i]) * h * h / 6.0,
-            );
-            dp.push(
-                (y[i] - y[i - 1]) / h
-                    + (-(3.0 * a * a - 1.0) * m[i - 1] + (3.0 * b * b - 1.0) * m[i]) * h / 6.0,
-            );
+        for (k, (y, m)) in self.coords.iter().enumerate() {
+            p[k] = a * y[i - 1]
+                + b * y[i]
+                + ((a * a * a - a) * m[i - 1] + (b * b * b - b) * m[i]) * h * h / 6.0;
+            dp[k] = (y[i] - y[i - 1]) / h
+                + (-(3.0 * a * a - 1.0) * m[i - 1] + (3.0 * b * b - 1.0) * m[i]) * h / 6.0;
         }
-        (p, dp)
     }
 
     /// `n + 1` samples (position, tangent) at equal parameter steps, and the
     /// cumulative arc length at each.
     pub fn sample(&self, n: usize) -> (Vec<PathPoint>, Vec<f64>) {
-        let mut out = Vec::with_capacity(n + 1);
-        let mut len = Vec::with_capacity(n + 1);
+        let mut flat = PathSamples::default();
+        self.sample_into(n, &mut flat);
+        let dim = self.coords.len();
+        let out = (0..=n)
+            .map(|k| {
+                (
+                    flat.pos[k * dim..(k + 1) * dim].to_vec(),
+                    flat.tan[k * dim..(k + 1) * dim].to_vec(),
+                )
+            })
+            .collect();
+        (out, flat.len)
+    }
+
+    /// [`PathSpline::sample`] into flat arrays, reusing their storage.
+    pub fn sample_into(&self, n: usize, out: &mut PathSamples) {
+        let dim = self.coords.len();
+        out.pos.resize((n + 1) * dim, 0.0);
+        out.tan.resize((n + 1) * dim, 0.0);
+        out.len.clear();
         let mut total = 0.0;
         for k in 0..=n {
             let u = self.span() * k as f64 / n as f64;
-            let (p, d) = self.eval(u);
-            if let Some((q, _)) = out.last() {
-                let q: &Vec<f64> = q;
+            let (done, rest) = out.pos.split_at_mut(k * dim);
+            let p = &mut rest[..dim];
+            self.eval_into(u, p, &mut out.tan[k * dim..(k + 1) * dim]);
+            if k > 0 {
+                let q = &done[(k - 1) * dim..];
                 total += p
                     .iter()
                     .zip(q)
@@ -220,11 +241,18 @@ impl PathSpline {
                     .sum::<f64>()
                     .sqrt();
             }
-            len.push(total);
-            out.push((p, d));
+            out.len.push(total);
         }
-        (out, len)
     }
+}
+
+/// Samples of a path: positions and tangents (`dim` values per sample, one
+/// sample after another) and the cumulative arc length at each.
+#[derive(Clone, Debug, Default)]
+pub struct PathSamples {
+    pub pos: Vec<f64>,
+    pub tan: Vec<f64>,
+    pub len: Vec<f64>,
 }
 
 /// Second derivatives at the knots of a cubic spline: natural ends, or
@@ -274,6 +302,17 @@ pub struct PsoSeed<'a> {
     pub violation: f64,
     pub fitness: f64,
 }
+
+/// The fitness's working storage, one per swarm.
+#[derive(Default)]
+struct FitScratch {
+    path: PathSamples,
+    zs: Vec<f64>,
+    out: Vec<f64>,
+}
+
+/// Path samples evaluated together by the fitness before it checks its cutoff.
+const FITNESS_CHUNK: usize = 16;
 
 /// Runs the swarm for `model`'s seed block.
 pub fn pso_seed<'a>(
@@ -361,7 +400,14 @@ pub fn pso_seed<'a>(
         }
     };
 
-    let fitness = |p: &[f64]| -> (f64, f64, f64) {
+    // The fitness of a particle, or `None` once it is certain to be no
+    // better than `cutoff`: every violation term is >= 0 and is added in
+    // sample order, so the partial sum after each chunk of samples is a
+    // lower bound of the whole (floating-point addition of nonnegative
+    // terms never decreases). A particle is only compared with its own best,
+    // so cutting it short changes no decision of the swarm; on the AUV most
+    // particles leave after their length or their first chunk.
+    let fitness = |p: &[f64], cutoff: f64, scratch: &mut FitScratch| -> Option<(f64, f64, f64)> {
         let mut pts = Vec::with_capacity(w + 2);
         pts.push(start.clone());
         for j in 0..w {
@@ -369,16 +415,29 @@ pub fn pso_seed<'a>(
         }
         pts.push(end.clone());
         let spline = spline_of(&pts);
-        let (smp, len) = spline.sample(samples);
+        let FitScratch { path, zs, out } = scratch;
+        spline.sample_into(samples, path);
+        let len = &path.len;
         let length = *len.last().unwrap();
+        let bound = |viol: f64| length + settings.penalty * scale * (viol / samples as f64);
+        // not below the cutoff (NaN included)
+        let beaten = |viol: f64| bound(viol).partial_cmp(&cutoff) != Some(std::cmp::Ordering::Less);
+        if beaten(0.0) {
+            return None;
+        }
         // the samples' times are those the guess will give them: uniform
         // speed along the path over the horizon the seed sets (a moving
         // obstacle is met where it is then)
         let (ta, tb) = horizon(length);
         let ni = d.point_inputs();
-        let mut zs = vec![0.0; ni * smp.len()];
+        let nsmp = len.len();
+        zs.resize(ni * nsmp, 0.0);
         let mut viol = 0.0;
-        for (k, (pos, tan)) in smp.iter().enumerate() {
+        for k in 0..nsmp {
+            let (pos, tan) = (
+                &path.pos[k * dim..(k + 1) * dim],
+                &path.tan[k * dim..(k + 1) * dim],
+            );
             let (x, u) = &defaults[k];
             let z = &mut zs[k * ni..(k + 1) * ni];
             z[..d.nx].copy_from_slice(x);
@@ -399,24 +458,36 @@ pub fn pso_seed<'a>(
             };
             z[d.nx + d.nu + d.ns] = ta + (tb - ta) * frac;
         }
-        // every sample at once: the tape's dispatch is paid once per
-        // instruction (the seed's CPU time: see `OcpModel::path_batch`)
-        let mut out = vec![0.0; np * smp.len()];
-        model.path_batch(&zs, &mut out);
-        for k in 0..smp.len() {
-            for p in 0..np {
-                let g = out[k * np + p];
-                let c = &info.path[p];
-                let v = if g.is_finite() {
-                    (c.lower - g).max(0.0) + (g - c.upper).max(0.0)
-                } else {
-                    1e3
-                };
-                viol += v;
+        if beaten(viol) {
+            return None;
+        }
+        // the samples a chunk at a time, each chunk at once: the tape's
+        // dispatch is paid once per instruction and chunk (the seed's CPU
+        // time: see `OcpModel::path_batch`)
+        out.resize(np * FITNESS_CHUNK, 0.0);
+        for (c0, zc) in zs.chunks(ni * FITNESS_CHUNK).enumerate() {
+            let npts = zc.len() / ni.max(1);
+            let out = &mut out[..np * npts];
+            model.path_batch(zc, out);
+            for k in 0..npts {
+                for p in 0..np {
+                    let g = out[k * np + p];
+                    let c = &info.path[p];
+                    let v = if g.is_finite() {
+                        (c.lower - g).max(0.0) + (g - c.upper).max(0.0)
+                    } else {
+                        1e3
+                    };
+                    viol += v;
+                }
+            }
+            let last = (c0 + 1) * FITNESS_CHUNK >= nsmp;
+            if !last && beaten(viol) {
+                return None;
             }
         }
         let viol = viol / samples as f64;
-        (length + settings.penalty * scale * viol, length, viol)
+        Some((length + settings.penalty * scale * viol, length, viol))
     };
 
     // Several independent swarms (one per seed derived from `rng`), run
@@ -434,6 +505,7 @@ pub fn pso_seed<'a>(
             .wrapping_mul(0x2545_F491_4F6C_DD1D)
             ^ 0x5EED;
         let mut rng = Rng(seed);
+        let mut scratch = FitScratch::default();
         let mut xs: Vec<Vec<f64>> = Vec::with_capacity(n);
         let mut vs: Vec<Vec<f64>> = Vec::with_capacity(n);
         for pi in 0..n {
@@ -456,7 +528,10 @@ pub fn pso_seed<'a>(
             vs.push(v);
         }
         let mut pbest = xs.clone();
-        let mut pfit: Vec<(f64, f64, f64)> = xs.iter().map(|x| fitness(x)).collect();
+        let mut pfit: Vec<(f64, f64, f64)> = xs
+            .iter()
+            .map(|x| fitness(x, f64::INFINITY, &mut scratch).unwrap_or((f64::INFINITY, 0.0, 0.0)))
+            .collect();
         let gi = (0..n)
             .min_by(|&a, &b| pfit[a].0.total_cmp(&pfit[b].0))
             .unwrap_or(0);
@@ -487,7 +562,9 @@ pub fn pso_seed<'a>(
                     vs[i][k] = v.clamp(-vmax, vmax);
                     xs[i][k] = (xs[i][k] + vs[i][k]).clamp(lo[c], hi[c]);
                 }
-                let f = fitness(&xs[i]);
+                let Some(f) = fitness(&xs[i], pfit[i].0, &mut scratch) else {
+                    continue;
+                };
                 if f.0 < pfit[i].0 {
                     pfit[i] = f;
                     pbest[i] = xs[i].clone();
