@@ -118,3 +118,36 @@ fn hp_refinement_reaches_goddard_reference() {
     let last = history.last().unwrap();
     assert!(last["max_ode_error"].as_f64().unwrap() <= 1e-6, "{last}");
 }
+
+#[test]
+fn hp_refinement_solves_the_steps_looser_and_the_answer_to_tol() {
+    // moon lander, J* = 8.7831006565 (analytic, validation.md 8): with
+    // tol = 1e-9 the meshes that are steps are solved to 100 x tol = 1e-7
+    // (within mesh_tol = 1e-6), and the mesh whose answer is taken again,
+    // to 1e-9, from its own point and multipliers
+    let r = solve_json(&["models/moon_lander.ocp", "--quiet", "--solver", "tol=1e-9"]);
+    assert_eq!(r["status"], "Solved", "{}", r["mesh"]);
+    let err = (r["objective"].as_f64().unwrap() - 8.783_100_656_5).abs() / 8.783_100_656_5;
+    assert!(err <= 1e-6, "relative error {err:.2e}");
+    let history = r["mesh"]["history"].as_array().unwrap();
+    let (last, steps) = history.split_last().unwrap();
+    assert!(!steps.is_empty());
+    for h in steps {
+        assert!(
+            (h["tol"].as_f64().unwrap() / 1e-7 - 1.0).abs() < 1e-12,
+            "{h}"
+        );
+        assert_eq!(h["again"], false, "{h}");
+    }
+    assert!(
+        (last["tol"].as_f64().unwrap() / 1e-9 - 1.0).abs() < 1e-12,
+        "{last}"
+    );
+    assert_eq!(last["again"], true, "{last}");
+    let before = &steps[steps.len() - 1];
+    assert_eq!(last["points"], before["points"]);
+    assert_eq!(
+        r["mesh"]["refinements"].as_u64().unwrap() as usize,
+        steps.len() - 1
+    );
+}

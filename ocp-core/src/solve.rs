@@ -49,13 +49,25 @@ pub fn solve(
     options: &SolveOptions,
     qp: &mut dyn QpSolver,
 ) -> Result<OcpSolution, TranscriptionError> {
+    Ok(solve_keep(model, guess, options, qp)?.1)
+}
+
+/// [`solve`], keeping the transcription (its scaling) for a later solve
+/// on the same mesh.
+fn solve_keep<'m>(
+    model: &'m dyn OcpModel,
+    guess: &InitialGuess,
+    options: &SolveOptions,
+    qp: &mut dyn QpSolver,
+) -> Result<(Gpm<'m>, OcpSolution), TranscriptionError> {
     let mut gpm = Gpm::try_new(model, options.mesh.clone(), &options.gpm)?;
     let x0 = gpm.initial_point(guess)?;
     if options.gpm.scaling {
         gpm.scale_rows_at(&x0);
     }
     let r = sqp::solve(&gpm, &x0, &options.sqp, qp);
-    Ok(solution_of(&gpm, r))
+    let sol = solution_of(&gpm, r);
+    Ok((gpm, sol))
 }
 
 /// The solution in the problem's terms from an SQP result on `gpm`.
@@ -112,6 +124,13 @@ pub struct MeshIteration {
     /// Smallest dense-grid margin of a path constraint or bound.
     pub min_margin: f64,
     pub seconds: f64,
+    /// The SQP's tolerance on this mesh: 100 x `tol` on the meshes solved
+    /// as steps of the refinement, `tol` on the one whose answer is taken.
+    #[serde(default)]
+    pub tol: f64,
+    /// The previous entry's mesh solved again, to `tol` (not a refinement).
+    #[serde(default)]
+    pub again: bool,
 }
 
 /// How a refinement run ended.
@@ -143,6 +162,11 @@ pub struct RefinedSolution {
 }
 
 impl RefinedSolution {
+    /// Refinements made: the meshes after the first, not counting a mesh
+    /// solved again to the requested tolerance.
+    pub fn refinements(&self) -> usize {
+        refinements(&self.history)
+    }
     /// SQP iterations over every mesh.
     pub fn total_iterations(&self) -> usize {
         self.history.iter().map(|h| h.iterations).sum()
@@ -178,21 +202,48 @@ pub fn solve_refined(
     let started = std::time::Instant::now();
     let print = options.sqp.print;
     let mut history = Vec::new();
-    let mut sol = solve(model, guess, options, qp)?;
+    let tight = options.sqp.tol;
     let Some(rs) = &options.refine else {
+        let sol = solve(model, guess, options, qp)?;
         let check = check_mesh(model, &sol.trajectory, 100);
-        history.push(entry(&sol, &check));
+        history.push(entry(&sol, &check, tight, false));
         return Ok(RefinedSolution {
             solution: sol,
             history,
             outcome: MeshOutcome::Fixed,
         });
     };
+    // Meshes that are steps of the refinement are solved to a looser `tol`:
+    // 100 x `tol` (the acceptable level), but no looser than `mesh_tol`,
+    // the relative ODE error the refinement aims at, since its estimates
+    // and the dense check are made on these answers (the constraint
+    // tolerance is unchanged). On the AUV (tol 1e-8, mesh_tol 1e-6) the SQP
+    // spent most of each fine mesh's iterations between 1e-6 and 1e-8, at
+    // 2-4 s an iteration. The mesh whose answer is taken is then solved
+    // again to `tol` from that answer (and, when it met the tolerances,
+    // checked again).
+    let step_tol = (100.0 * tight).min(rs.tol).max(tight);
     let mut opts = options.clone();
-    let mut last_good: Option<OcpSolution> = None;
+    opts.sqp.tol = step_tol;
+    // `sol` and the transcription it was solved on
+    let (mut gpm, mut sol) = solve_keep(model, guess, &opts, qp)?;
+    // the tolerance `sol` was solved to
+    let mut sol_tol = opts.sqp.tol;
+    // whether `sol` is the previous entry's mesh solved again
+    let mut sol_again = false;
+    let mut last_good: Option<(OcpSolution, f64)> = None;
+    // a solution as the answer, as what it is against `tol`
+    let answer = |sol: OcpSolution, solved_to: f64| {
+        if solved_to > tight {
+            acceptable(sol)
+        } else {
+            sol
+        }
+    };
     loop {
         let check = check_mesh(model, &sol.trajectory, 100);
-        let e = entry(&sol, &check);
+        let e = entry(&sol, &check, sol_tol, sol_again);
+        sol_again = false;
         if print {
             let backed = sol
                 .mesh
@@ -205,12 +256,19 @@ pub fn solve_refined(
             } else {
                 String::new()
             };
+            // a mesh solved again keeps its number
+            let number = history
+                .iter()
+                .filter(|h| !h.again)
+                .count()
+                .saturating_sub(usize::from(e.again));
+            let again = if e.again { " again" } else { "" };
             eprintln!(
-                "mesh {:>2}: {:>3} intervals{backed} {:>4} points  {}  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
-                history.len(),
+                "mesh {number:>2}{again}: {:>3} intervals{backed} {:>4} points  {} (tol {:.0e})  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
                 e.intervals,
                 e.points,
                 e.status,
+                e.tol,
                 e.objective,
                 e.iterations,
                 e.max_ode_error,
@@ -234,51 +292,118 @@ pub fn solve_refined(
             } else {
                 MeshOutcome::SolveFailed
             };
-            let sol = last_good.take().unwrap_or(sol);
-            return Ok(done(sol, history, outcome));
+            let (sol, t) = last_good.take().unwrap_or((sol, sol_tol));
+            return Ok(done(answer(sol, t), history, outcome));
         }
-        let next = match sol.mesh.refine(
+        let refined = sol.mesh.refine(
             &check.ode_error,
             &check.control_error,
             &check.interval_state_margin,
             &check.interval_path_margin,
             rs,
-        ) {
-            Ok(m) => m,
-            Err(RefineStop::Converged) => {
-                return Ok(done(sol, history, MeshOutcome::Converged));
-            }
-            Err(RefineStop::TooManyPoints) => {
-                return Ok(done(sol, history, MeshOutcome::TooManyPoints));
+        );
+        let next = match refined {
+            Ok(m) if refinements(&history) < rs.max_iter => m,
+            stop => {
+                let outcome = match stop {
+                    Err(RefineStop::Converged) => MeshOutcome::Converged,
+                    Err(RefineStop::TooManyPoints) => MeshOutcome::TooManyPoints,
+                    Ok(_) => MeshOutcome::MaxMeshIterations,
+                };
+                if sol_tol <= tight {
+                    return Ok(done(sol, history, outcome));
+                }
+                // the answer's mesh again, to the requested tolerances, for
+                // as many iterations as the SQP waits at the acceptable level
+                // (the AUV's 1609-point mesh stays at a dual infeasibility
+                // of 8e-7 to 3e-6 against tol 1e-8: 25 iterations, 41 s, to
+                // end SolvedAcceptable, where it started)
+                opts.sqp.tol = tight;
+                opts.sqp.max_iter = options.sqp.max_iter.min(options.sqp.acceptable_iter.max(1));
+                opts.sqp.time_limit = options.sqp.time_limit - started.elapsed().as_secs_f64();
+                if opts.sqp.time_limit <= 0.0 {
+                    return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
+                }
+                // continued from its point and multipliers, on the same
+                // transcription (a fresh one would scale its rows at this
+                // point, and the moon lander's dual infeasibility then
+                // measured 8e-6 there, against 1e-7 when it was solved)
+                let r = sqp::solve_from(&gpm, &sol.sqp.x, Some(&sol.sqp.lambda), &opts.sqp, qp);
+                let again = solution_of(&gpm, r);
+                if !again.status.is_success() {
+                    // the first answer stands, as what it is against `tol`
+                    if print {
+                        eprintln!(
+                            "mesh {:>2} again: the solve to tol {:.0e} ended {}; the answer is the one to {:.0e}",
+                            refinements(&history),
+                            tight,
+                            again.status,
+                            sol_tol
+                        );
+                    }
+                    return Ok(done(answer(sol, sol_tol), history, outcome));
+                }
+                sol = again;
+                sol_tol = tight;
+                sol_again = true;
+                if outcome == MeshOutcome::Converged {
+                    // checked again: the answer to `tol` may have moved
+                    continue;
+                }
+                let check = check_mesh(model, &sol.trajectory, 100);
+                history.push(entry(&sol, &check, sol_tol, true));
+                return Ok(done(sol, history, outcome));
             }
         };
-        if history.len() > rs.max_iter {
-            return Ok(done(sol, history, MeshOutcome::MaxMeshIterations));
-        }
         opts.mesh = next;
+        opts.sqp.tol = step_tol;
+        opts.sqp.max_iter = options.sqp.max_iter;
         // time_limit bounds the whole run, not each mesh
         let left = options.sqp.time_limit - started.elapsed().as_secs_f64();
         if left <= 0.0 {
-            return Ok(done(sol, history, MeshOutcome::TimeLimit));
+            return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
         }
         opts.sqp.time_limit = left;
         // a solution whose ODE error is of the order of the states themselves
         // is no better a start than the original guess
-        let next_sol = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
+        let (next_gpm, next_sol) = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
             let warm = trajectory_guess(sol.trajectory.clone());
-            solve(model, &warm, &opts, qp)?
+            solve_keep(model, &warm, &opts, qp)?
         } else {
-            solve(model, guess, &opts, qp)?
+            solve_keep(model, guess, &opts, qp)?
         };
+        gpm = next_gpm;
         let previous = std::mem::replace(&mut sol, next_sol);
+        let previous_tol = std::mem::replace(&mut sol_tol, opts.sqp.tol);
         if !stalled {
-            last_good = Some(previous);
+            last_good = Some((previous, previous_tol));
         }
     }
 }
 
-fn entry(sol: &OcpSolution, check: &MeshCheck) -> MeshIteration {
+/// A solution of a refinement step (solved to at most 100 x `tol`) as the
+/// answer: `Solved` there is `SolvedAcceptable` against `tol`.
+fn acceptable(mut sol: OcpSolution) -> OcpSolution {
+    if sol.status == crate::sqp::SqpStatus::Solved {
+        sol.status = crate::sqp::SqpStatus::SolvedAcceptable;
+        sol.sqp.status = crate::sqp::SqpStatus::SolvedAcceptable;
+    }
+    sol
+}
+
+/// See [`RefinedSolution::refinements`].
+fn refinements(history: &[MeshIteration]) -> usize {
+    history
+        .iter()
+        .filter(|h| !h.again)
+        .count()
+        .saturating_sub(1)
+}
+
+fn entry(sol: &OcpSolution, check: &MeshCheck, tol: f64, again: bool) -> MeshIteration {
     MeshIteration {
+        tol,
+        again,
         intervals: sol.mesh.intervals.len(),
         points: sol.mesh.total_points(),
         status: sol.status,

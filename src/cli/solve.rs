@@ -586,6 +586,7 @@ pub fn summary_json(
             "intervals": sol.mesh.intervals.len(),
             "points": sol.mesh.intervals.iter().map(|iv| iv.points).collect::<Vec<_>>(),
             "breaks": sol.mesh.intervals.iter().map(|iv| iv.start).chain([1.0]).collect::<Vec<_>>(),
+            "refinements": run.refinements(),
             "history": run.history,
         },
     })
@@ -626,18 +627,18 @@ fn print_summary(
     }
     let outcome = match run.outcome {
         MeshOutcome::Fixed => String::new(),
-        MeshOutcome::Converged => format!(", refined {} time(s), converged", run.history.len() - 1),
+        MeshOutcome::Converged => format!(", refined {} time(s), converged", run.refinements()),
         MeshOutcome::MaxMeshIterations => format!(
             ", refined {} time(s), stopped at max_mesh_iter before the tolerance",
-            run.history.len() - 1
+            run.refinements()
         ),
         MeshOutcome::TimeLimit => format!(
             ", refined {} time(s), stopped at the time limit before the tolerance; this is the last mesh solved",
-            run.history.len() - 1
+            run.refinements()
         ),
         MeshOutcome::TooManyPoints => format!(
             ", refined {} time(s), stopped: the next mesh would be too large",
-            run.history.len() - 1
+            run.refinements()
         ),
         MeshOutcome::SolveFailed if run.history.len() <= 1 => format!(
             ", not refined: the solve on the first mesh failed ({})",
@@ -645,7 +646,7 @@ fn print_summary(
         ),
         MeshOutcome::SolveFailed => format!(
             ", refined {} time(s), stopped: the solve on a finer mesh failed ({}), this is the last mesh solved",
-            run.history.len() - 1,
+            run.refinements(),
             run.history.last().map(|h| h.status.to_string()).unwrap_or_default()
         ),
     };
@@ -659,8 +660,8 @@ fn print_summary(
         run.total_iterations(),
         if run.history.len() > 1 {
             format!(
-                " over {} meshes ({} on the last)",
-                run.history.len(),
+                " over {} meshes ({} on the last solve)",
+                run.refinements() + 1,
                 sol.iterations
             )
         } else {

@@ -8,5 +8,5 @@ mod status;
 
 pub use hessian::{bfgs_update, convexify};
 pub use settings::{HessianMode, SettingsError, SqpSettings};
-pub use solver::{solve, SqpResult};
+pub use solver::{solve, solve_from, SqpResult};
 pub use status::SqpStatus;

@@ -124,6 +124,20 @@ pub fn solve(
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
 ) -> SqpResult {
+    solve_from(nlp, x0, None, settings, qp)
+}
+
+/// [`solve`] from `x0` with the constraint multipliers `lambda0` (of this
+/// NLP, at or near `x0`: a previous solve's, to continue it to tighter
+/// tolerances), or, with `None` or an unusable vector, least-squares
+/// estimates.
+pub fn solve_from(
+    nlp: &dyn Nlp,
+    x0: &[f64],
+    lambda0: Option<&[f64]>,
+    settings: &SqpSettings,
+    qp: &mut dyn QpSolver,
+) -> SqpResult {
     let start = Instant::now();
     let log = Log {
         on: settings.print,
@@ -208,7 +222,11 @@ pub fn solve(
     }
     let mut hess = HessianAssembly::new(n, elements);
     let mut hess_raw = HessianAssembly::new(n, elements);
-    let mut lambda = least_squares_multipliers(&g, &jac.matrix, (&cl, &cu), 1e3);
+    let lambda0 = lambda0.filter(|l| l.len() == m && l.iter().all(|v| v.is_finite()));
+    let mut lambda = match lambda0 {
+        Some(l) => l.to_vec(),
+        None => least_squares_multipliers(&g, &jac.matrix, (&cl, &cu), 1e3),
+    };
     let mut zb = vec![0.0; n];
     let mut nu: f64 = settings.elastic_penalty;
     let mut acceptable = 0;
