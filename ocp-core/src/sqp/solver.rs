@@ -261,13 +261,39 @@ pub fn solve_from(
         // --- optimality at the current point
         let mut r = g.clone();
         jac.matrix.tr_mul_add(&lambda, &mut r);
-        // a bound counts as active within 1e-6 (relative); the complementarity
-        // measure below charges |z| times the distance, so this cannot hide anything
+        // Each bound's multiplier is the one that makes its share of the KKT
+        // error smallest. Within 1e-6 (relative) of a bound it is -r (its
+        // sign permitting). Within 1e-3 (WIDE) it is still -r when r pushes
+        // the variable into that bound: the complementarity below charges
+        // |r| times the distance, a thousandth of the |r| the dual
+        // infeasibility would charge with none. Bryson-Denham's last mesh
+        // with tol 1e-8: its bounds on the constrained arc sat 1e-6 to 1e-5
+        // from the QP's (interior-point) answers, and the dual infeasibility
+        // counted their multipliers in full (2e-7 to 4e-6, 10 iterations
+        // without reaching 1e-8; Solved in 5 now). Any distance below 1
+        // would lower the error measure, but with 1 the PROPT Goddard
+        // stopped sooner on its ill-conditioned singular arc, 3.4e-6 from
+        // its reference instead of 9e-7.
         let act = 1e-6;
+        const WIDE: f64 = 1e-3;
         let mut bound_comp: f64 = 0.0;
         for j in 0..n {
-            let at_lo = xl[j].is_finite() && cur.x[j] - xl[j] <= act * (1.0 + xl[j].abs());
-            let at_hi = xu[j].is_finite() && xu[j] - cur.x[j] <= act * (1.0 + xu[j].abs());
+            let near_lo = xl[j].is_finite() && cur.x[j] - xl[j] <= act * (1.0 + xl[j].abs());
+            let near_hi = xu[j].is_finite() && xu[j] - cur.x[j] <= act * (1.0 + xu[j].abs());
+            let (at_lo, at_hi) = if near_lo && near_hi {
+                (true, true)
+            } else {
+                (
+                    near_lo
+                        || (xl[j].is_finite()
+                            && r[j] > 0.0
+                            && cur.x[j] - xl[j] < WIDE * (1.0 + xl[j].abs())),
+                    near_hi
+                        || (xu[j].is_finite()
+                            && r[j] < 0.0
+                            && xu[j] - cur.x[j] < WIDE * (1.0 + xu[j].abs())),
+                )
+            };
             zb[j] = match (at_lo, at_hi) {
                 (true, true) => -r[j],
                 (true, false) => (-r[j]).min(0.0),
