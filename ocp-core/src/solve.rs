@@ -334,10 +334,12 @@ pub fn solve_refined(
                     // the first answer stands, as what it is against `tol`
                     if print {
                         eprintln!(
-                            "mesh {:>2} again: the solve to tol {:.0e} ended {}; the answer is the one to {:.0e}",
+                            "mesh {:>2} again: the solve to tol {:.0e} ended {} after {} iterations ({:.2} s); the answer is the one to {:.0e}",
                             refinements(&history),
                             tight,
                             again.status,
+                            again.iterations,
+                            again.seconds,
                             sol_tol
                         );
                     }
