@@ -465,7 +465,7 @@ pub fn pso_seed<'a>(
         // dispatch is paid once per instruction and chunk (the seed's CPU
         // time: see `OcpModel::path_batch`)
         out.resize(np * FITNESS_CHUNK, 0.0);
-        for (c0, zc) in zs.chunks(ni * FITNESS_CHUNK).enumerate() {
+        for (c0, zc) in zs.chunks((ni * FITNESS_CHUNK).max(1)).enumerate() {
             let npts = zc.len() / ni.max(1);
             let out = &mut out[..np * npts];
             model.path_batch(zc, out);
