@@ -131,9 +131,6 @@ impl Rng {
     }
 }
 
-/// A point of a path and its tangent.
-pub type PathPoint = (Vec<f64>, Vec<f64>);
-
 /// A natural cubic spline through points, parameterized by chord length.
 #[derive(Clone, Debug)]
 pub struct PathSpline {
@@ -204,23 +201,7 @@ impl PathSpline {
     }
 
     /// `n + 1` samples (position, tangent) at equal parameter steps, and the
-    /// cumulative arc length at each.
-    pub fn sample(&self, n: usize) -> (Vec<PathPoint>, Vec<f64>) {
-        let mut flat = PathSamples::default();
-        self.sample_into(n, &mut flat);
-        let dim = self.coords.len();
-        let out = (0..=n)
-            .map(|k| {
-                (
-                    flat.pos[k * dim..(k + 1) * dim].to_vec(),
-                    flat.tan[k * dim..(k + 1) * dim].to_vec(),
-                )
-            })
-            .collect();
-        (out, flat.len)
-    }
-
-    /// [`PathSpline::sample`] into flat arrays, reusing their storage.
+    /// cumulative arc length at each, into `out` (its storage reused).
     pub fn sample_into(&self, n: usize, out: &mut PathSamples) {
         let dim = self.coords.len();
         out.pos.resize((n + 1) * dim, 0.0);
@@ -633,7 +614,9 @@ pub fn pso_seed<'a>(
     }
     pts.push(end.clone());
     let spline = spline_of(&pts);
-    let (_, len) = spline.sample(512);
+    let mut path = PathSamples::default();
+    spline.sample_into(512, &mut path);
+    let len = path.len;
     let length = *len.last().unwrap();
     let mut statics = base.statics.clone();
     let (ta, tb) = horizon(length);
