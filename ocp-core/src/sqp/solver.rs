@@ -278,22 +278,13 @@ pub fn solve_from(
         const WIDE: f64 = 1e-3;
         let mut bound_comp: f64 = 0.0;
         for j in 0..n {
-            let near_lo = xl[j].is_finite() && cur.x[j] - xl[j] <= act * (1.0 + xl[j].abs());
-            let near_hi = xu[j].is_finite() && xu[j] - cur.x[j] <= act * (1.0 + xu[j].abs());
-            let (at_lo, at_hi) = if near_lo && near_hi {
-                (true, true)
-            } else {
-                (
-                    near_lo
-                        || (xl[j].is_finite()
-                            && r[j] > 0.0
-                            && cur.x[j] - xl[j] < WIDE * (1.0 + xl[j].abs())),
-                    near_hi
-                        || (xu[j].is_finite()
-                            && r[j] < 0.0
-                            && xu[j] - cur.x[j] < WIDE * (1.0 + xu[j].abs())),
-                )
+            // within 1e-6 of bound `b`, or within WIDE with r pushing into it
+            let at = |dist: f64, b: f64, pushed: bool| {
+                b.is_finite()
+                    && (dist <= act * (1.0 + b.abs()) || (pushed && dist < WIDE * (1.0 + b.abs())))
             };
+            let at_lo = at(cur.x[j] - xl[j], xl[j], r[j] > 0.0);
+            let at_hi = at(xu[j] - cur.x[j], xu[j], r[j] < 0.0);
             zb[j] = match (at_lo, at_hi) {
                 (true, true) => -r[j],
                 (true, false) => (-r[j]).min(0.0),
