@@ -232,6 +232,8 @@ pub fn solve_refined(
     // whether `sol` is the previous entry's mesh solved again
     let mut sol_again = false;
     let mut last_good: Option<(OcpSolution, f64)> = None;
+    // time_limit bounds the whole run, not each mesh
+    let time_left = || options.sqp.time_limit - started.elapsed().as_secs_f64();
     // a solution as the answer, as what it is against `tol`
     let answer = |sol: OcpSolution, solved_to: f64| {
         if solved_to > tight {
@@ -242,9 +244,10 @@ pub fn solve_refined(
     };
     loop {
         let check = check_mesh(model, &sol.trajectory, 100);
-        let e = entry(&sol, &check, sol_tol, sol_again);
+        history.push(entry(&sol, &check, sol_tol, sol_again));
         sol_again = false;
         if print {
+            let e = &history[history.len() - 1];
             let backed = sol
                 .mesh
                 .intervals
@@ -257,11 +260,7 @@ pub fn solve_refined(
                 String::new()
             };
             // a mesh solved again keeps its number
-            let number = history
-                .iter()
-                .filter(|h| !h.again)
-                .count()
-                .saturating_sub(usize::from(e.again));
+            let number = refinements(&history);
             let again = if e.again { " again" } else { "" };
             eprintln!(
                 "mesh {number:>2}{again}: {:>3} intervals{backed} {:>4} points  {} (tol {:.0e})  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
@@ -276,7 +275,6 @@ pub fn solve_refined(
                 started.elapsed().as_secs_f64()
             );
         }
-        history.push(e);
         // a finer mesh's solve that stalled in its line search at a point
         // meeting the constraints (the AUV's ninth mesh: violation 7e-13,
         // dual infeasibility 2e-6 against tol 1e-8) is still the better
@@ -318,17 +316,20 @@ pub fn solve_refined(
                 // (the AUV's 1609-point mesh stays at a dual infeasibility
                 // of 8e-7 to 3e-6 against tol 1e-8: 25 iterations, 41 s, to
                 // end SolvedAcceptable, where it started)
-                opts.sqp.tol = tight;
-                opts.sqp.max_iter = options.sqp.max_iter.min(options.sqp.acceptable_iter.max(1));
-                opts.sqp.time_limit = options.sqp.time_limit - started.elapsed().as_secs_f64();
-                if opts.sqp.time_limit <= 0.0 {
+                let again_sqp = SqpSettings {
+                    tol: tight,
+                    max_iter: options.sqp.max_iter.min(options.sqp.acceptable_iter.max(1)),
+                    time_limit: time_left(),
+                    ..opts.sqp.clone()
+                };
+                if again_sqp.time_limit <= 0.0 {
                     return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
                 }
                 // continued from its point and multipliers, on the same
                 // transcription (a fresh one would scale its rows at this
                 // point, and the moon lander's dual infeasibility then
                 // measured 8e-6 there, against 1e-7 when it was solved)
-                let r = sqp::solve_from(&gpm, &sol.sqp.x, Some(&sol.sqp.lambda), &opts.sqp, qp);
+                let r = sqp::solve_from(&gpm, &sol.sqp.x, Some(&sol.sqp.lambda), &again_sqp, qp);
                 let again = solution_of(&gpm, r);
                 if !again.status.is_success() {
                     // the first answer stands, as what it is against `tol`
@@ -358,10 +359,7 @@ pub fn solve_refined(
             }
         };
         opts.mesh = next;
-        opts.sqp.tol = step_tol;
-        opts.sqp.max_iter = options.sqp.max_iter;
-        // time_limit bounds the whole run, not each mesh
-        let left = options.sqp.time_limit - started.elapsed().as_secs_f64();
+        let left = time_left();
         if left <= 0.0 {
             return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
         }
