@@ -282,8 +282,9 @@ fn car_past_three_discs_solves_from_its_pso_seed() {
 /// interior-point solver started from a naive shortest-path PSO lands in a
 /// worse basin, 57.5-58.4 s, and from the linear and spline guesses at
 /// 54.26 and 54.40 s (`../shared/auv-reference.md`): every seed must be
-/// solved, collision-free at the nodes, in the good basin (tf below 55 s).
-/// How many reach the 54.3 s is printed, with the spread.
+/// solved, collision-free at the nodes, in the good basin (tf below 55 s),
+/// and at least 9 of the 10 at or below the 54.3 s (the spread is
+/// printed).
 #[test]
 fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
     let mut tfs = Vec::new();
@@ -306,6 +307,7 @@ fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
         .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
     let good = tfs.iter().filter(|&&t| t <= 54.3).count();
     eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.3 s");
+    assert!(good >= 9, "{good} of 10 at or below 54.3 s: {tfs:?}");
 }
 
 /// A unicycle crossing the path of a disc that moves left at 0.8 m/s.

@@ -421,3 +421,58 @@ fn nan_at_the_start_names_the_function() {
     let msg = r.message.unwrap();
     assert!(msg.contains("objective"), "{msg}");
 }
+
+/// A KKT point that is a saddle: min (x1^2 - 1)^2 + x0^2 + x2^2 subject to
+/// x0 + x1 x2 = 0, from x = 0. Every gradient vanishes there along x1 (the
+/// objective's curvature in x1 is -4, the convexified QP sees none), so the
+/// SQP stops at f = 1; the minima are x1 = +-1, x0 = x2 = 0 with f = 0.
+/// The second-order check finds the negative curvature and the solve from
+/// beside the saddle reaches a minimum.
+#[test]
+fn a_saddle_point_is_left_for_a_minimum() {
+    let p = hs!(
+        "saddle",
+        x0 = vec![0.0, 0.0, 0.0],
+        xl = vec![-INF; 3],
+        xu = vec![INF; 3],
+        cl = vec![0.0],
+        cu = vec![0.0],
+        fstar = 0.0,
+        f = |x| (x[1] * x[1] - 1.0) * (x[1] * x[1] - 1.0) + x[0] * x[0] + x[2] * x[2],
+        c = |x| vec![x[0] + x[1] * x[2]]
+    );
+    for qp_name in backends() {
+        let nlp = to_nlp(&p);
+        let settings = |second_order| SqpSettings {
+            print: false,
+            second_order,
+            ..SqpSettings::default()
+        };
+        let stuck = solve(
+            &nlp,
+            &p.x0,
+            &settings(false),
+            backend(qp_name).unwrap().as_mut(),
+        );
+        assert!(stuck.status.is_success(), "{qp_name}: {:?}", stuck.status);
+        assert!(
+            (stuck.objective - 1.0).abs() < 1e-9,
+            "{qp_name}: {}",
+            stuck.objective
+        );
+        let r = solve(
+            &nlp,
+            &p.x0,
+            &settings(true),
+            backend(qp_name).unwrap().as_mut(),
+        );
+        assert!(r.status.is_success(), "{qp_name}: {:?}", r.status);
+        assert!(r.objective.abs() < 1e-9, "{qp_name}: f = {}", r.objective);
+        assert!(
+            (r.x[1].abs() - 1.0).abs() < 1e-6,
+            "{qp_name}: x = {:?}",
+            r.x
+        );
+        assert!(r.saddle.is_none());
+    }
+}

@@ -238,6 +238,7 @@ pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
     ("mesh", OptKind::Choice(&["none", "hp"])),
     ("mesh_tol", OptKind::Positive),
     ("max_mesh_iter", OptKind::Int(0)),
+    ("second_order", OptKind::Choice(&["check", "none"])),
 ];
 
 #[derive(Clone, Copy, Debug)]

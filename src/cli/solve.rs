@@ -93,6 +93,7 @@ pub fn options(
                 }
             }
             "scaling" => o.scaling = text(v) != "none",
+            "second_order" => o.sqp.second_order = text(v) != "none",
             "qp" => o.qp = text(v),
             "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
             "mesh" => hp = text(v) == "hp",
@@ -173,7 +174,12 @@ pub fn run(args: &mut Args) -> Result<i32> {
     }
     let mut summary = summary_json(model, &run, &kind, t_parse, t_seed, total);
     summary = add_verification(&summary, &report);
-    let notes = scale_notes(model, sol, opts.scaling);
+    let mut notes = scale_notes(model, sol, opts.scaling);
+    if let Some(e) = sol.sqp.saddle {
+        notes.push(format!(
+            "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints): lower points exist beside it, and the solve from one of them did not end lower; another guess may"
+        ));
+    }
     if !notes.is_empty() {
         let mut v: serde_json::Value = serde_json::from_str(&summary).unwrap_or_default();
         v["notes"] = serde_json::json!(notes);

@@ -1,5 +1,6 @@
 //! The sparse SQP: settings, status, Hessian handling and the driver.
 
+pub mod curvature;
 mod eqp;
 mod hessian;
 mod settings;

@@ -39,6 +39,17 @@ pub struct SqpSettings {
     pub armijo: f64,
     /// Iterations within 100 x tolerance that count as "acceptable" (default 10).
     pub acceptable_iter: usize,
+    /// Check the second-order conditions at a solution and, at a saddle
+    /// (negative curvature on the active constraints' tangent space), solve
+    /// again from a point along that direction (default true; exact Hessian
+    /// only, and only with at most `curvature::MAX_FREE` variables off
+    /// their bounds).
+    #[serde(default = "yes")]
+    pub second_order: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for SqpSettings {
@@ -55,6 +66,7 @@ impl Default for SqpSettings {
             print: true,
             armijo: 1e-4,
             acceptable_iter: 10,
+            second_order: true,
         }
     }
 }

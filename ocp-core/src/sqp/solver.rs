@@ -4,6 +4,7 @@
 //! QP's active set for the local phase. Every QP answer is checked (its
 //! status, and that the step is finite) before it is used.
 
+use super::curvature::{negative_curvature, NegativeCurvature};
 use super::eqp::{least_squares_multipliers, newton_step, ActiveSet};
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
@@ -34,6 +35,10 @@ pub struct SqpResult {
     pub worst_constraints: Vec<(String, f64)>,
     /// The error behind a `NumericalError` or `QpFailed`.
     pub message: Option<String>,
+    /// The most negative eigenvalue of the reduced Hessian when `x` is a
+    /// saddle point the solve could not leave (see [`SqpSettings::second_order`]).
+    #[serde(default)]
+    pub saddle: Option<f64>,
 }
 
 struct Point {
@@ -139,6 +144,151 @@ pub fn solve_from(
     qp: &mut dyn QpSolver,
 ) -> SqpResult {
     let start = Instant::now();
+    let mut r = solve_once(nlp, x0, lambda0, settings, qp);
+    if !settings.second_order || settings.hessian == HessianMode::Bfgs {
+        return r;
+    }
+    let log = Log {
+        on: settings.print,
+        start,
+    };
+    for escape in 0..=SADDLE_ESCAPES {
+        if !r.status.is_success() {
+            break;
+        }
+        let nc = match negative_curvature(nlp, &r.x, &r.lambda) {
+            Ok(Some(nc)) => nc,
+            _ => break,
+        };
+        r.saddle = Some(nc.eigenvalue);
+        let what = format!(
+            "negative curvature at the solution (eigenvalue {:.3e} of the reduced Hessian, largest {:.3e}): a saddle point",
+            nc.eigenvalue, nc.scale
+        );
+        let left = settings.time_limit - start.elapsed().as_secs_f64();
+        let iters_left = settings.max_iter.saturating_sub(r.iterations);
+        if escape == SADDLE_ESCAPES || left <= 0.0 || iters_left == 0 {
+            log.line(&format!("SQP: {what}; kept (no solves left)"));
+            break;
+        }
+        let Some(x1) = leave_saddle(nlp, &r, &nc) else {
+            log.line(&format!(
+                "SQP: {what}; no point along it lowers the merit: kept"
+            ));
+            break;
+        };
+        log.line(&format!(
+            "SQP: {what}; solving again from a point along its direction"
+        ));
+        let again = SqpSettings {
+            time_limit: left,
+            max_iter: iters_left,
+            ..settings.clone()
+        };
+        let r2 = solve_once(nlp, &x1, Some(&r.lambda), &again, qp);
+        let lower = r2.objective < r.objective - 1e-9 * (1.0 + r.objective.abs());
+        let (iterations, qp_iterations) = (
+            r.iterations + r2.iterations,
+            r.qp_iterations + r2.qp_iterations,
+        );
+        let left_it = r2.status.is_success() && lower;
+        if left_it {
+            log.line(&format!(
+                "SQP: left the saddle: objective {:.10e} (was {:.10e})",
+                nlp.objective_display(r2.objective),
+                nlp.objective_display(r.objective)
+            ));
+            r = r2;
+        } else {
+            log.line(&format!(
+                "SQP: the solve from beside the saddle ended {} at {:.10e}: the saddle point is kept",
+                r2.status,
+                nlp.objective_display(r2.objective)
+            ));
+        }
+        r.iterations = iterations;
+        r.qp_iterations = qp_iterations;
+        r.seconds = start.elapsed().as_secs_f64();
+        if !left_it {
+            break;
+        }
+    }
+    r
+}
+
+/// How many times a solve may leave a saddle point.
+const SADDLE_ESCAPES: usize = 2;
+
+/// A point beside the saddle `r.x` along the negative curvature (either
+/// way), brought back to the active constraints by two least-norm
+/// corrections, with a lower l1 merit `f + nu * violation` (`nu` above the
+/// largest multiplier): the largest of the steps 1, 1/2, ... 1/256 (scaled
+/// variables, the direction of unit length) that has one. Along the
+/// direction alone the merit rises with the constraints' curvature; back
+/// on them the objective falls by about the eigenvalue times step^2 / 2.
+fn leave_saddle(nlp: &dyn Nlp, r: &SqpResult, nc: &NegativeCurvature) -> Option<Vec<f64>> {
+    let (n, m) = (nlp.n(), nlp.m());
+    let (xl, xu) = nlp.variable_bounds();
+    let (cl, cu) = nlp.constraint_bounds();
+    let nu = 1.0 + norm_inf(&r.lambda);
+    let values = |x: &[f64]| -> Option<(f64, Vec<f64>)> {
+        let f = nlp.objective(x).ok()?;
+        let mut c = vec![0.0; m];
+        nlp.constraints(x, &mut c).ok()?;
+        (f.is_finite() && c.iter().all(|v| v.is_finite())).then_some((f, c))
+    };
+    let clip = |x: &mut [f64]| {
+        for j in 0..n {
+            x[j] = x[j].clamp(xl[j], xu[j]);
+        }
+    };
+    let (f0, c0) = values(&r.x)?;
+    let m0 = f0 + nu * violation(&c0, cl, cu).0;
+    let mut a = 1.0;
+    for _ in 0..9 {
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for sign in [1.0, -1.0] {
+            let mut x: Vec<f64> = (0..n)
+                .map(|j| r.x[j] + sign * a * nc.direction[j])
+                .collect();
+            clip(&mut x);
+            let mut merit = None;
+            for _ in 0..3 {
+                let Some((f, c)) = values(&x) else {
+                    merit = None;
+                    break;
+                };
+                merit = Some(f + nu * violation(&c, cl, cu).0);
+                let res: Vec<f64> = nc.active.iter().map(|&(i, b)| c[i] - b).collect();
+                let dx = nc.correction(&res, n);
+                x.iter_mut().zip(&dx).for_each(|(v, d)| *v += d);
+                clip(&mut x);
+            }
+            let Some(mt) = merit else { continue };
+            // the merit of the point after the last correction
+            let Some((f, c)) = values(&x) else { continue };
+            let mt = mt.min(f + nu * violation(&c, cl, cu).0);
+            if mt < m0 && best.as_ref().is_none_or(|b| mt < b.0) {
+                best = Some((mt, x));
+            }
+        }
+        if let Some((_, x)) = best {
+            return Some(x);
+        }
+        a *= 0.5;
+    }
+    None
+}
+
+/// [`solve_from`] without the second-order check.
+fn solve_once(
+    nlp: &dyn Nlp,
+    x0: &[f64],
+    lambda0: Option<&[f64]>,
+    settings: &SqpSettings,
+    qp: &mut dyn QpSolver,
+) -> SqpResult {
+    let start = Instant::now();
     let log = Log {
         on: settings.print,
         start,
@@ -166,6 +316,7 @@ pub fn solve_from(
         seconds: 0.0,
         worst_constraints: vec![],
         message: None,
+        saddle: None,
     };
     if let Err(e) = settings.validate() {
         result.message = Some(e.to_string());

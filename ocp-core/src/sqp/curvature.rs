@@ -1,0 +1,242 @@
+//! The second-order check at a solution. A KKT point where the Hessian of
+//! the Lagrangian has negative curvature on the null space of the active
+//! constraints is a saddle, not a local minimum: the SQP's convexified
+//! Hessian cannot see that curvature, and a symmetric guess (an AUV in an
+//! open field on the straight line, heading fixed along it) converges to
+//! such a point. The check finds the most negative direction of the
+//! reduced Hessian `Z' H Z` (`Z` an orthonormal basis of the null space of
+//! the active constraints' Jacobian on the variables off their bounds).
+
+use crate::nlp::{element_storage, EvalError, Nlp};
+use faer::{Mat, Side};
+
+/// Most variables off their bounds for the check: it works on dense
+/// matrices (an SVD of the active Jacobian, an eigendecomposition of the
+/// reduced Hessian), a few milliseconds at the single-interval AUV's 400.
+pub const MAX_FREE: usize = 800;
+
+/// A direction of negative curvature at a KKT point.
+#[derive(Clone, Debug)]
+pub struct NegativeCurvature {
+    /// The most negative eigenvalue of the reduced Hessian.
+    pub eigenvalue: f64,
+    /// The largest magnitude among its eigenvalues (the scale of the test).
+    pub scale: f64,
+    /// Its eigenvector in the NLP's variables (unit 2-norm, zero on the
+    /// variables at their bounds, tangent to the active constraints).
+    pub direction: Vec<f64>,
+    /// The active constraints: (index, the bound they are held at).
+    pub active: Vec<(usize, f64)>,
+    free: Vec<usize>,
+    /// The active Jacobian's pseudo-inverse as `V_r S_r^-1 U_r'`.
+    u: Mat<f64>,
+    s: Vec<f64>,
+    v: Mat<f64>,
+}
+
+impl NegativeCurvature {
+    /// The least-norm change of the free variables that removes the
+    /// active constraints' residuals `res` (one per [`Self::active`]) to
+    /// first order, with the Jacobian at the checked point.
+    pub fn correction(&self, res: &[f64], n: usize) -> Vec<f64> {
+        let r = self.s.len();
+        let coef: Vec<f64> = (0..r)
+            .map(|k| -(0..res.len()).map(|i| self.u[(i, k)] * res[i]).sum::<f64>() / self.s[k])
+            .collect();
+        let mut dx = vec![0.0; n];
+        for (kf, &j) in self.free.iter().enumerate() {
+            dx[j] = (0..r).map(|k| self.v[(kf, k)] * coef[k]).sum();
+        }
+        dx
+    }
+}
+
+/// A constraint or bound counts as active within this distance (relative).
+const ACTIVE: f64 = 1e-6;
+/// Singular values of the active Jacobian below this fraction of the
+/// largest are taken as zero (dependent active rows).
+const RANK_TOL: f64 = 1e-9;
+/// An eigenvalue below `-NEGATIVE * max(1, scale)` is negative curvature.
+pub const NEGATIVE: f64 = 1e-6;
+
+/// The negative curvature of the Lagrangian `f + lambda'c` at `x`, if any:
+/// `None` when the reduced Hessian is positive semidefinite (to
+/// [`NEGATIVE`]), or when the check does not apply (more than
+/// [`MAX_FREE`] free variables, or none).
+pub fn negative_curvature(
+    nlp: &dyn Nlp,
+    x: &[f64],
+    lambda: &[f64],
+) -> Result<Option<NegativeCurvature>, EvalError> {
+    let (n, m) = (nlp.n(), nlp.m());
+    let (xl, xu) = nlp.variable_bounds();
+    let (cl, cu) = nlp.constraint_bounds();
+    let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= ACTIVE * (1.0 + b.abs());
+    let free: Vec<usize> = (0..n)
+        .filter(|&j| !near(x[j], xl[j]) && !near(x[j], xu[j]))
+        .collect();
+    let nf = free.len();
+    if nf == 0 || nf > MAX_FREE {
+        return Ok(None);
+    }
+    let mut col = vec![usize::MAX; n];
+    for (k, &j) in free.iter().enumerate() {
+        col[j] = k;
+    }
+    let mut c = vec![0.0; m];
+    nlp.constraints(x, &mut c)?;
+    let mut row = vec![usize::MAX; m];
+    let mut active = Vec::new();
+    for i in 0..m {
+        let at = if cl[i] == cu[i] || near(c[i], cl[i]) {
+            cl[i]
+        } else if near(c[i], cu[i]) {
+            cu[i]
+        } else {
+            continue;
+        };
+        row[i] = active.len();
+        active.push((i, at));
+    }
+    let ma = active.len();
+    let structure = nlp.jacobian_structure();
+    let mut jv = vec![0.0; structure.len()];
+    nlp.jacobian(x, &mut jv)?;
+    let mut a = Mat::<f64>::zeros(ma, nf);
+    for (&(i, j), &v) in structure.iter().zip(&jv) {
+        if row[i] != usize::MAX && col[j] != usize::MAX {
+            a[(row[i], col[j])] += v;
+        }
+    }
+    // Z: the right singular vectors of the zero singular values; the
+    // others make the pseudo-inverse
+    let (z, u, sv, v) = if ma == 0 {
+        (
+            Mat::<f64>::identity(nf, nf),
+            Mat::zeros(0, 0),
+            vec![],
+            Mat::zeros(nf, 0),
+        )
+    } else {
+        let Ok(svd) = a.svd() else {
+            return Ok(None);
+        };
+        let s = svd.S().column_vector();
+        let smax = if s.nrows() > 0 { s[0] } else { 0.0 };
+        let rank = (0..s.nrows())
+            .filter(|&k| s[k] > RANK_TOL * smax.max(1.0))
+            .count();
+        if rank >= nf {
+            return Ok(None);
+        }
+        (
+            svd.V().subcols(rank, nf - rank).to_owned(),
+            svd.U().subcols(0, rank).to_owned(),
+            (0..rank).map(|k| s[k]).collect(),
+            svd.V().subcols(0, rank).to_owned(),
+        )
+    };
+    let k = z.ncols();
+    // H Z, element by element, on the free variables
+    let mut hv = element_storage(nlp);
+    nlp.hessian(x, 1.0, lambda, &mut hv)?;
+    let mut hz = Mat::<f64>::zeros(nf, k);
+    for (el, v) in nlp.hessian_elements().iter().zip(&hv) {
+        let d = el.indices.len();
+        for (ia, &ra) in el.indices.iter().enumerate() {
+            let ra = col[ra];
+            if ra == usize::MAX {
+                continue;
+            }
+            for (ib, &rb) in el.indices.iter().enumerate() {
+                let rb = col[rb];
+                let h = v[ia * d + ib];
+                if rb == usize::MAX || h == 0.0 {
+                    continue;
+                }
+                for c in 0..k {
+                    hz[(ra, c)] += h * z[(rb, c)];
+                }
+            }
+        }
+    }
+    let reduced = z.transpose() * &hz;
+    let sym = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (reduced[(i, j)] + reduced[(j, i)]));
+    let Ok(eig) = sym.self_adjoint_eigen(Side::Lower) else {
+        return Ok(None);
+    };
+    let vals = eig.S().column_vector();
+    let (lo, hi) = (vals[0], vals[k - 1]);
+    let scale = lo.abs().max(hi.abs());
+    if lo.is_nan() || lo >= -NEGATIVE * scale.max(1.0) {
+        return Ok(None);
+    }
+    let w = eig.U().col(0);
+    let mut direction = vec![0.0; n];
+    for (kf, &j) in free.iter().enumerate() {
+        direction[j] = (0..k).map(|c| z[(kf, c)] * w[c]).sum();
+    }
+    Ok(Some(NegativeCurvature {
+        eigenvalue: lo,
+        scale,
+        direction,
+        active,
+        free,
+        u,
+        s: sv,
+        v,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::DenseNlp;
+
+    /// min x0^2 - x1^2 s.t. x0 + x2 = 0 on a box: the origin is a KKT
+    /// point with curvature -2 along x1 (a saddle), and with x1 fixed at a
+    /// bound there is none.
+    fn saddle(x1_bounds: (f64, f64)) -> DenseNlp {
+        DenseNlp::new(
+            vec![0.0; 3],
+            (vec![-1.0, x1_bounds.0, -1.0], vec![1.0, x1_bounds.1, 1.0]),
+            (vec![0.0], vec![0.0]),
+            Box::new(|x| x[0] * x[0] - x[1] * x[1] + x[2] * x[2]),
+            Box::new(|x, g| {
+                g[0] = 2.0 * x[0];
+                g[1] = -2.0 * x[1];
+                g[2] = 2.0 * x[2];
+            }),
+            Box::new(|x, c| c[0] = x[0] + x[2]),
+            Box::new(|_, j| j.copy_from_slice(&[1.0, 0.0, 1.0])),
+            Box::new(|_, sigma, _, h| {
+                h.iter_mut().for_each(|v| *v = 0.0);
+                h[0] = 2.0 * sigma;
+                h[4] = -2.0 * sigma;
+                h[8] = 2.0 * sigma;
+            }),
+        )
+    }
+
+    #[test]
+    fn a_saddle_has_negative_curvature_along_its_free_direction() {
+        let nlp = saddle((-1.0, 1.0));
+        let nc = negative_curvature(&nlp, &[0.0, 0.0, 0.0], &[0.0])
+            .unwrap()
+            .expect("a saddle");
+        // the reduced Hessian on the null space of x0 + x2 = 0: the span
+        // of (1, 0, -1)/sqrt 2 (curvature 2) and (0, 1, 0) (curvature -2)
+        assert!((nc.eigenvalue + 2.0).abs() < 1e-12, "{}", nc.eigenvalue);
+        assert!((nc.direction[1].abs() - 1.0).abs() < 1e-12);
+        assert!(nc.direction[0].abs() < 1e-12 && nc.direction[2].abs() < 1e-12);
+    }
+
+    #[test]
+    fn no_negative_curvature_at_a_minimum_or_along_active_bounds() {
+        // x1 at its lower bound 0: the only free tangent direction has curvature 2
+        let nlp = saddle((0.0, 1.0));
+        assert!(negative_curvature(&nlp, &[0.0, 0.0, 0.0], &[0.0])
+            .unwrap()
+            .is_none());
+    }
+}
