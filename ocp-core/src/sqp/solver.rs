@@ -220,56 +220,47 @@ pub fn solve_from(
 const SADDLE_ESCAPES: usize = 2;
 
 /// A point beside the saddle `r.x` along the negative curvature (either
-/// way), brought back to the active constraints by two least-norm
-/// corrections, with a lower l1 merit `f + nu * violation` (`nu` above the
-/// largest multiplier): the largest of the steps 1, 1/2, ... 1/256 (scaled
-/// variables, the direction of unit length) that has one. Along the
-/// direction alone the merit rises with the constraints' curvature; back
-/// on them the objective falls by about the eigenvalue times step^2 / 2.
+/// way) with a lower l1 merit `f + nu * violation` (`nu` above the largest
+/// multiplier): for the largest of the steps 1, 1/2, ... 1/256 (scaled
+/// variables, the direction of unit length) that has one, the lowest-merit
+/// point among the step and up to three least-norm corrections of it back
+/// onto the active constraints. Along the direction alone the merit rises
+/// with the constraints' curvature; back on them the objective falls by
+/// about the eigenvalue times step^2 / 2.
 fn leave_saddle(nlp: &dyn Nlp, r: &SqpResult, nc: &NegativeCurvature) -> Option<Vec<f64>> {
     let (n, m) = (nlp.n(), nlp.m());
     let (xl, xu) = nlp.variable_bounds();
     let (cl, cu) = nlp.constraint_bounds();
     let nu = 1.0 + norm_inf(&r.lambda);
-    let values = |x: &[f64]| -> Option<(f64, Vec<f64>)> {
+    // the merit and the constraint values at x
+    let merit = |x: &[f64]| -> Option<(f64, Vec<f64>)> {
         let f = nlp.objective(x).ok()?;
         let mut c = vec![0.0; m];
         nlp.constraints(x, &mut c).ok()?;
-        (f.is_finite() && c.iter().all(|v| v.is_finite())).then_some((f, c))
+        let v = f + nu * violation(&c, cl, cu).0;
+        v.is_finite().then_some((v, c))
     };
-    let clip = |x: &mut [f64]| {
-        for j in 0..n {
-            x[j] = x[j].clamp(xl[j], xu[j]);
-        }
-    };
-    let (f0, c0) = values(&r.x)?;
-    let m0 = f0 + nu * violation(&c0, cl, cu).0;
+    let m0 = merit(&r.x)?.0;
     let mut a = 1.0;
     for _ in 0..9 {
         let mut best: Option<(f64, Vec<f64>)> = None;
         for sign in [1.0, -1.0] {
             let mut x: Vec<f64> = (0..n)
-                .map(|j| r.x[j] + sign * a * nc.direction[j])
+                .map(|j| (r.x[j] + sign * a * nc.direction[j]).clamp(xl[j], xu[j]))
                 .collect();
-            clip(&mut x);
-            let mut merit = None;
-            for _ in 0..3 {
-                let Some((f, c)) = values(&x) else {
-                    merit = None;
+            for round in 0..=3 {
+                let Some((v, c)) = merit(&x) else { break };
+                if v < m0 && best.as_ref().is_none_or(|b| v < b.0) {
+                    best = Some((v, x.clone()));
+                }
+                if round == 3 {
                     break;
-                };
-                merit = Some(f + nu * violation(&c, cl, cu).0);
+                }
                 let res: Vec<f64> = nc.active.iter().map(|&(i, b)| c[i] - b).collect();
                 let dx = nc.correction(&res, n);
-                x.iter_mut().zip(&dx).for_each(|(v, d)| *v += d);
-                clip(&mut x);
-            }
-            let Some(mt) = merit else { continue };
-            // the merit of the point after the last correction
-            let Some((f, c)) = values(&x) else { continue };
-            let mt = mt.min(f + nu * violation(&c, cl, cu).0);
-            if mt < m0 && best.as_ref().is_none_or(|b| mt < b.0) {
-                best = Some((mt, x));
+                for j in 0..n {
+                    x[j] = (x[j] + dx[j]).clamp(xl[j], xu[j]);
+                }
             }
         }
         if let Some((_, x)) = best {
