@@ -177,7 +177,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let mut notes = scale_notes(model, sol, opts.scaling);
     if let Some(e) = sol.sqp.saddle {
         notes.push(format!(
-            "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints): lower points exist beside it, and the solve from one of them did not end lower; another guess may"
+            "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints, and a point beside it along that direction has a lower merit), and the solve from there did not end lower; another guess may"
         ));
     }
     if !notes.is_empty() {

@@ -62,7 +62,13 @@ pub const NEGATIVE: f64 = 1e-6;
 /// The negative curvature of the Lagrangian `f + lambda'c` at `x`, if any:
 /// `None` when the reduced Hessian is positive semidefinite (to
 /// [`NEGATIVE`]), or when the check does not apply (more than
-/// [`MAX_FREE`] free variables, or none).
+/// [`MAX_FREE`] free variables, or none). Rows and bounds are active by
+/// their distance alone (1e-6, relative): one just off its side with a
+/// multiplier (an interior-point QP leaves them 1e-6 to 1e-5 away) does not
+/// block a direction here, and the caller's merit test along it decides.
+/// Taking their multipliers as well found fewer escapes on the AUV's PSO
+/// seeds (28 of rng 1-30 at or below 54.3 s instead of 29; the open-field
+/// AUV ended at 55.26 s instead of 53.42 s).
 pub fn negative_curvature(
     nlp: &dyn Nlp,
     x: &[f64],

@@ -36,7 +36,9 @@ pub struct SqpResult {
     /// The error behind a `NumericalError` or `QpFailed`.
     pub message: Option<String>,
     /// The most negative eigenvalue of the reduced Hessian when `x` is a
-    /// saddle point the solve could not leave (see [`SqpSettings::second_order`]).
+    /// saddle point the solve could not leave: a point beside it along
+    /// that direction has a lower merit, and the solve from there did not
+    /// end lower (see [`SqpSettings::second_order`]).
     #[serde(default)]
     pub saddle: Option<f64>,
 }
@@ -160,23 +162,28 @@ pub fn solve_from(
             Ok(Some(nc)) => nc,
             _ => break,
         };
-        r.saddle = Some(nc.eigenvalue);
         let what = format!(
-            "negative curvature at the solution (eigenvalue {:.3e} of the reduced Hessian, largest {:.3e}): a saddle point",
+            "negative curvature at the solution (eigenvalue {:.3e} of the reduced Hessian, largest {:.3e})",
             nc.eigenvalue, nc.scale
         );
-        let left = settings.time_limit - start.elapsed().as_secs_f64();
-        let iters_left = settings.max_iter.saturating_sub(r.iterations);
-        if escape == SADDLE_ESCAPES || left <= 0.0 || iters_left == 0 {
-            log.line(&format!("SQP: {what}; kept (no solves left)"));
-            break;
-        }
+        // a direction that a bound or row just off its side (an
+        // interior-point QP leaves active ones 1e-6 to 1e-5 away) blocks
+        // finds no lower point: only then is the point known not to be a minimum
         let Some(x1) = leave_saddle(nlp, &r, &nc) else {
             log.line(&format!(
-                "SQP: {what}; no point along it lowers the merit: kept"
+                "SQP: {what}, but no point along it lowers the merit (a bound or row just off its side may block it): kept"
             ));
             break;
         };
+        r.saddle = Some(nc.eigenvalue);
+        let left = settings.time_limit - start.elapsed().as_secs_f64();
+        let iters_left = settings.max_iter.saturating_sub(r.iterations);
+        if escape == SADDLE_ESCAPES || left <= 0.0 || iters_left == 0 {
+            log.line(&format!(
+                "SQP: {what}, with a lower point beside it; kept (no solves left)"
+            ));
+            break;
+        }
         log.line(&format!(
             "SQP: {what}; solving again from a point along its direction"
         ));
