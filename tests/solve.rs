@@ -583,3 +583,36 @@ fn the_swarm_stops_at_the_time_limit() {
     assert_eq!(j["guess"], "pso");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The AUV in an open field (its obstacles moved out of the way), seeded on
+/// the straight line with the heading along it: the SQP's KKT point there
+/// is a saddle (moving crabwise, with both thrusters, is faster). The
+/// second-order check must leave it for a lower tf than the solve without
+/// the check ends at, with no saddle note left.
+#[test]
+fn the_second_order_check_leaves_the_open_field_saddle() {
+    let text = std::fs::read_to_string("models/auv.ocp").unwrap();
+    let start = text.find("table obs(").unwrap();
+    let end = start + text[start..].find("\n}").unwrap() + 2;
+    let open = format!(
+        "{}table obs(a: m, b: m, rx: m, ry: m, p) {{\n    (100, 100, 1, 1, 2),\n}}{}",
+        &text[..start],
+        &text[end..]
+    );
+    let dir = scratch_dir("saddle");
+    let model = dir.join("open.ocp");
+    std::fs::write(&model, open).unwrap();
+    let model = model.to_str().unwrap();
+    let plain = solve_json(&[model, "--quiet", "--solver", "second_order=none"]);
+    let checked = solve_json(&[model, "--quiet"]);
+    for j in [&plain, &checked] {
+        assert_eq!(j["status"], "Solved", "{j}");
+        assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{j}");
+    }
+    let (tf0, tf1) = (
+        plain["statics"]["tf"].as_f64().unwrap(),
+        checked["statics"]["tf"].as_f64().unwrap(),
+    );
+    assert!(tf1 < tf0 - 1.0, "with the check {tf1}, without {tf0}");
+    assert!(checked.get("notes").is_none(), "{checked}");
+}
