@@ -12,7 +12,8 @@ use faer::{Mat, Side};
 
 /// Most variables off their bounds for the check: it works on dense
 /// matrices (an SVD of the active Jacobian, an eigendecomposition of the
-/// reduced Hessian), a few milliseconds at the single-interval AUV's 400.
+/// reduced Hessian): 21 ms at the single-interval AUV (463 variables, 2%
+/// of its solve), 39 ms at its first hp mesh (553).
 pub const MAX_FREE: usize = 800;
 
 /// A direction of negative curvature at a KKT point.
