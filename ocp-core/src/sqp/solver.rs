@@ -215,11 +215,12 @@ pub fn solve_from(
         }
         r.iterations = iterations;
         r.qp_iterations = qp_iterations;
-        r.seconds = start.elapsed().as_secs_f64();
         if !left_it {
             break;
         }
     }
+    // the checks' time too
+    r.seconds = start.elapsed().as_secs_f64();
     r
 }
 
