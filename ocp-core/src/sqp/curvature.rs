@@ -7,6 +7,7 @@
 //! reduced Hessian `Z' H Z` (`Z` an orthonormal basis of the null space of
 //! the active constraints' Jacobian on the variables off their bounds).
 
+use super::hessian::HessianAssembly;
 use crate::nlp::{element_storage, EvalError, Nlp};
 use faer::{Mat, Side};
 
@@ -144,27 +145,23 @@ pub fn negative_curvature(
         )
     };
     let k = z.ncols();
-    // H Z, element by element, on the free variables
+    // H Z: H assembled as the SQP assembles it (no diagonal added), times
+    // each column of Z spread over the n variables
     let mut hv = element_storage(nlp);
     nlp.hessian(x, 1.0, lambda, &mut hv)?;
+    let elements = nlp.hessian_elements();
+    let mut h = HessianAssembly::new(n, elements);
+    h.fill(elements, &hv, 0.0);
     let mut hz = Mat::<f64>::zeros(nf, k);
-    for (el, v) in nlp.hessian_elements().iter().zip(&hv) {
-        let d = el.indices.len();
-        for (ia, &ra) in el.indices.iter().enumerate() {
-            let ra = col[ra];
-            if ra == usize::MAX {
-                continue;
-            }
-            for (ib, &rb) in el.indices.iter().enumerate() {
-                let rb = col[rb];
-                let h = v[ia * d + ib];
-                if rb == usize::MAX || h == 0.0 {
-                    continue;
-                }
-                for c in 0..k {
-                    hz[(ra, c)] += h * z[(rb, c)];
-                }
-            }
+    let (mut zc, mut hzc) = (vec![0.0; n], vec![0.0; n]);
+    for c in 0..k {
+        for (kf, &j) in free.iter().enumerate() {
+            zc[j] = z[(kf, c)];
+        }
+        hzc.iter_mut().for_each(|v| *v = 0.0);
+        h.assembler.matrix.sym_upper_mul_add(&zc, &mut hzc);
+        for (kf, &j) in free.iter().enumerate() {
+            hz[(kf, c)] = hzc[j];
         }
     }
     let reduced = z.transpose() * &hz;
