@@ -443,29 +443,22 @@ fn a_saddle_point_is_left_for_a_minimum() {
     );
     for qp_name in backends() {
         let nlp = to_nlp(&p);
-        let settings = |second_order| SqpSettings {
-            print: false,
-            second_order,
-            ..SqpSettings::default()
+        let run = |second_order| {
+            let settings = SqpSettings {
+                print: false,
+                second_order,
+                ..SqpSettings::default()
+            };
+            solve(&nlp, &p.x0, &settings, backend(qp_name).unwrap().as_mut())
         };
-        let stuck = solve(
-            &nlp,
-            &p.x0,
-            &settings(false),
-            backend(qp_name).unwrap().as_mut(),
-        );
+        let stuck = run(false);
         assert!(stuck.status.is_success(), "{qp_name}: {:?}", stuck.status);
         assert!(
             (stuck.objective - 1.0).abs() < 1e-9,
             "{qp_name}: {}",
             stuck.objective
         );
-        let r = solve(
-            &nlp,
-            &p.x0,
-            &settings(true),
-            backend(qp_name).unwrap().as_mut(),
-        );
+        let r = run(true);
         assert!(r.status.is_success(), "{qp_name}: {:?}", r.status);
         assert!(r.objective.abs() < 1e-9, "{qp_name}: f = {}", r.objective);
         assert!(
