@@ -616,3 +616,41 @@ fn the_second_order_check_leaves_the_open_field_saddle() {
     assert!(tf1 < tf0 - 1.0, "with the check {tf1}, without {tf0}");
     assert!(checked.get("notes").is_none(), "{checked}");
 }
+
+#[test]
+fn the_control_penalty_shifts_the_optimum_as_its_closed_form_says() {
+    // min integral((u - 1)^2) on t in [0, 1] with u in [-2, 2] (middle 0,
+    // half-width 2) and control_penalty = eps adds eps * mean((u/2)^2) =
+    // (eps/4) integral(u^2): pointwise 2(u - 1) + (eps/2) u = 0, so
+    // u = 1/(1 + eps/4). With eps = 4: u = 1/2, the model's objective 1/4
+    // and the penalty (eps/4)(1/4) = 1/4 (analytic)
+    let dir = common::scratch_dir("penalty");
+    let file = dir.join("pen.ocp");
+    std::fs::write(
+        &file,
+        "problem pen \"control penalty\";\n\
+         time t in [0, 1];\n\
+         states { x; }\n\
+         controls { u in [-2, 2]; }\n\
+         dynamics { der(x) = u; }\n\
+         initial { x = 0; }\n\
+         minimize integral((u - 1)^2);\n\
+         solver { nodes = 6; control_penalty = 4; }\n",
+    )
+    .unwrap();
+    let j = solve_json(&[file.to_str().unwrap(), "--quiet"]);
+    assert_eq!(j["status"], "Solved");
+    let obj = j["objective"].as_f64().unwrap();
+    let pen = j["control_penalty"].as_f64().unwrap();
+    assert!((obj - 0.25).abs() < 1e-8, "objective {obj}");
+    assert!((pen - 0.25).abs() < 1e-8, "penalty {pen}");
+    // and without it the optimum is u = 1, objective 0, no penalty
+    let j = solve_json(&[
+        file.to_str().unwrap(),
+        "--quiet",
+        "--solver",
+        "control_penalty=0",
+    ]);
+    assert!(j["objective"].as_f64().unwrap().abs() < 1e-8);
+    assert_eq!(j["control_penalty"].as_f64().unwrap(), 0.0);
+}

@@ -159,3 +159,60 @@ fn a_state_backed_off_on_an_interval_has_tighter_bounds_at_its_nodes_only() {
         );
     }
 }
+
+#[test]
+fn the_control_penalty_is_eps_times_the_mean_square_of_the_normalized_controls() {
+    // with every control at its upper bound each normalized control is 1
+    // at every node, so the mean over time of their squares sums to the
+    // number of controls (3 for the AUV): the penalty is 3 eps, on any mesh;
+    // at the middle of the bounds it is 0
+    let m = model("auv.ocp");
+    for mesh in [Mesh::single(7), Mesh::uniform(3, 4)] {
+        let settings = GpmSettings {
+            control_penalty: 0.25,
+            ..GpmSettings::default()
+        };
+        let gpm = Gpm::try_new(&m, mesh, &settings).unwrap();
+        let x0 = gpm.unscale(&gpm.initial_point(&default_guess(&m)).unwrap());
+        let info = m.info();
+        let l = &gpm.layout;
+        let at = |pick: &dyn Fn(f64, f64) -> f64| {
+            let mut x = x0.clone();
+            for k in 0..gpm.mesh.intervals.len() {
+                for i in 1..=gpm.mesh.intervals[k].points {
+                    for (c, v) in info.controls.iter().enumerate() {
+                        x[l.control(k, i, c)] = pick(v.lower, v.upper);
+                    }
+                }
+            }
+            x
+        };
+        let top = at(&|_, hi| hi);
+        assert!((gpm.penalty_unscaled(&top) - 0.75).abs() < 1e-12);
+        let mid = at(&|lo, hi| 0.5 * (lo + hi));
+        assert!(gpm.penalty_unscaled(&mid).abs() < 1e-15);
+        // the NLP's objective is the model's plus the penalty
+        let f = gpm.objective_unscaled(&top).unwrap();
+        let j = gpm.model_objective_unscaled(&top).unwrap();
+        assert!((f - j - 0.75).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn derivatives_with_the_control_penalty_match_finite_differences() {
+    for (name, mesh) in [
+        ("auv.ocp", Mesh::uniform(2, 4)),
+        ("goddard.ocp", Mesh::uniform(2, 5)),
+    ] {
+        let m = model(name);
+        let settings = GpmSettings {
+            control_penalty: 0.3,
+            ..GpmSettings::default()
+        };
+        let mut gpm = Gpm::try_new(&m, mesh, &settings).unwrap();
+        let x0 = gpm.initial_point(&default_guess(&m)).unwrap();
+        gpm.scale_rows_at(&x0);
+        let x = random_point(&gpm, 7);
+        rust_model::fd_check(&gpm, &x, 2e-6);
+    }
+}

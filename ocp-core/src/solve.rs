@@ -25,8 +25,13 @@ pub struct SolveOptions {
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct OcpSolution {
     pub status: SqpStatus,
-    /// The objective with the user's sign (`maximize` shows the maximum).
+    /// The model's objective with the user's sign (`maximize` shows the
+    /// maximum), without the control penalty.
     pub objective: f64,
+    /// The control penalty's value at the solution (0 without
+    /// `control_penalty`): the SQP minimized the objective plus this.
+    #[serde(default)]
+    pub penalty: f64,
     pub statics: Vec<f64>,
     pub trajectory: Trajectory,
     pub mesh: Mesh,
@@ -88,7 +93,7 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
             }
         }
     }
-    let obj = gpm.objective_unscaled(&x).unwrap_or(f64::NAN);
+    let obj = gpm.model_objective_unscaled(&x).unwrap_or(f64::NAN);
     let objective = if info.sense == Sense::Maximize {
         -obj
     } else {
@@ -97,6 +102,7 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
     OcpSolution {
         status: r.status,
         objective,
+        penalty: gpm.penalty_unscaled(&x),
         statics: (0..l.ns).map(|m| x[l.static_var(m)]).collect(),
         trajectory: Trajectory::from_nlp(gpm, &r.x),
         mesh: gpm.mesh.clone(),

@@ -239,6 +239,7 @@ pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
     ("mesh_tol", OptKind::Positive),
     ("max_mesh_iter", OptKind::Int(0)),
     ("second_order", OptKind::Choice(&["check", "none"])),
+    ("control_penalty", OptKind::NonNegative),
 ];
 
 #[derive(Clone, Copy, Debug)]
@@ -246,6 +247,8 @@ pub enum OptKind {
     /// An integer at least this large.
     Int(i64),
     Positive,
+    /// A finite number at least 0.
+    NonNegative,
     Choice(&'static [&'static str]),
     Text,
 }
@@ -4002,6 +4005,10 @@ pub fn check_option(key: &str, value: &OptionValue) -> Option<Result<(), String>
         )),
         (OptKind::Positive, OptionValue::Number(v)) if *v > 0.0 && v.is_finite() => Ok(()),
         (OptKind::Positive, _) => Err(format!("'{key}' must be a positive number, found {shown}")),
+        (OptKind::NonNegative, OptionValue::Number(v)) if *v >= 0.0 && v.is_finite() => Ok(()),
+        (OptKind::NonNegative, _) => Err(format!(
+            "'{key}' must be a number at least 0, found {shown}"
+        )),
         (OptKind::Choice(c), OptionValue::Text(t)) if c.contains(&t.as_str()) => Ok(()),
         (OptKind::Choice(c), _) => Err(format!(
             "'{key}' must be one of {}, found {shown}",

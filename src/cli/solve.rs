@@ -18,6 +18,8 @@ pub struct Options {
     pub segments: Option<usize>,
     pub sqp: SqpSettings,
     pub scaling: bool,
+    /// `control_penalty`: the weight of the control penalty (0: none).
+    pub control_penalty: f64,
     pub qp: String,
     /// `mesh = hp`: the refinement settings.
     pub refine: Option<RefineSettings>,
@@ -54,6 +56,7 @@ pub fn options(
             ..SqpSettings::default()
         },
         scaling: true,
+        control_penalty: 0.0,
         qp: "ipm".into(),
         refine: None,
         output: None,
@@ -93,6 +96,7 @@ pub fn options(
                 }
             }
             "scaling" => o.scaling = text(v) != "none",
+            "control_penalty" => o.control_penalty = num(v),
             "second_order" => o.sqp.second_order = text(v) != "none",
             "qp" => o.qp = text(v),
             "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
@@ -175,6 +179,9 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let mut summary = summary_json(model, &run, &kind, t_parse, t_seed, total);
     summary = add_verification(&summary, &report);
     let mut notes = scale_notes(model, sol, opts.scaling);
+    if let Some(n) = penalty_hint(model, &run, &opts) {
+        notes.push(n);
+    }
     if let Some(e) = sol.sqp.saddle {
         notes.push(format!(
             "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints, and a point beside it along that direction has a lower merit), and the solve from there did not end lower; another guess may"
@@ -209,12 +216,37 @@ pub fn run(args: &mut Args) -> Result<i32> {
     Ok(if sol.status.is_success() { 0 } else { 3 })
 }
 
+/// A hint when the refinement stopped because a finer mesh's SQP ran out
+/// of iterations or time and the model has controls with no penalty: on
+/// bang-bang and singular arcs the switches then move by about one node
+/// per iteration (an AUV obstacle field's 324-point mesh: 300 iterations),
+/// and a small control penalty lets the refinement settle.
+fn penalty_hint(model: &dyn OcpModel, run: &RefinedSolution, opts: &Options) -> Option<String> {
+    use ocp_core::sqp::SqpStatus;
+    let last = run.history.last()?;
+    let stalled = matches!(last.status, SqpStatus::MaxIterations | SqpStatus::TimeLimit);
+    (run.outcome == MeshOutcome::SolveFailed
+        && run.history.len() > 1
+        && stalled
+        && opts.control_penalty == 0.0
+        && !model.info().controls.is_empty())
+    .then(|| {
+        let size = run.solution.objective.abs();
+        format!(
+            "the SQP on the finer mesh stopped ({}) before it converged; on bang-bang or singular arcs the control switches move about one node per iteration on fine meshes. A small control penalty usually lets the refinement settle: --solver control_penalty={:.0e} (about 1e-3 of the objective; see docs/solver.md)",
+            last.status,
+            if size > 0.0 { 1e-3 * size } else { 1e-3 }
+        )
+    })
+}
+
 /// The mesh, transcription and SQP settings of the options.
 pub fn solve_options(opts: &Options) -> SolveOptions {
     SolveOptions {
         mesh: Mesh::uniform(segments(opts), opts.nodes.div_ceil(segments(opts)).max(1)),
         gpm: GpmSettings {
             scaling: opts.scaling,
+            control_penalty: opts.control_penalty,
         },
         sqp: opts.sqp.clone(),
         refine: opts.refine.clone(),
@@ -579,6 +611,7 @@ pub fn summary_json(
         "problem": info.name,
         "status": sol.status.to_string(),
         "objective": sol.objective,
+        "control_penalty": sol.penalty,
         "statics": statics,
         "guess": guess,
         "nodes": sol.mesh.total_points(),
@@ -621,6 +654,12 @@ fn print_summary(
         },
         info.objective
     );
+    if sol.penalty > 0.0 {
+        println!(
+            "penalty   {:.10}  (control_penalty: the SQP minimized the objective plus this)",
+            sol.penalty
+        );
+    }
     for (v, x) in info.statics.iter().zip(&sol.statics) {
         println!(
             "  {} = {x:.10}{}",

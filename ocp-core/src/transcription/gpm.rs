@@ -35,12 +35,32 @@ pub struct GpmSettings {
     /// Scale variables from their bounds and rows from their gradients
     /// (default true; `solver { scaling = none; }` turns it off).
     pub scaling: bool,
+    /// Weight `eps` of the control penalty added to the objective (in the
+    /// objective's units; 0, the default, adds none): `eps` times the mean
+    /// over normalized time of `sum_c ((u_c - m_c) / h_c)^2`, with `m_c` the
+    /// middle of control `c`'s bounds and `h_c` half their width (0 and the
+    /// control's scale when a bound is infinite). It regularizes bang-bang
+    /// and singular arcs, whose switches otherwise move by one node per
+    /// SQP iteration on fine meshes (`solver { control_penalty = eps; }`).
+    #[serde(default)]
+    pub control_penalty: f64,
 }
 
 impl Default for GpmSettings {
     fn default() -> Self {
-        GpmSettings { scaling: true }
+        GpmSettings {
+            scaling: true,
+            control_penalty: 0.0,
+        }
     }
+}
+
+/// The control penalty: its weight and, per control, the middle and the
+/// inverse half-width it is measured with (none for a fixed control).
+#[derive(Clone, Debug)]
+struct Penalty {
+    eps: f64,
+    controls: Vec<Option<(f64, f64)>>,
 }
 
 /// Setup errors of the transcription.
@@ -121,6 +141,7 @@ pub struct Gpm<'m> {
     jac_structure: Vec<(usize, usize)>,
     jac_slot: Vec<usize>,
     elements: Vec<HessianElement>,
+    penalty: Option<Penalty>,
     work: RefCell<Work>,
 }
 
@@ -270,6 +291,21 @@ impl<'m> Gpm<'m> {
         elements.push(HessianElement {
             indices: endpoint_indices(&layout),
         });
+        let penalty = (settings.control_penalty > 0.0).then(|| Penalty {
+            eps: settings.control_penalty,
+            controls: info
+                .controls
+                .iter()
+                .map(|v| {
+                    if v.lower.is_finite() && v.upper.is_finite() {
+                        let half = 0.5 * (v.upper - v.lower);
+                        (half > 0.0).then(|| (0.5 * (v.lower + v.upper), 1.0 / half))
+                    } else {
+                        Some((0.0, 1.0 / scale_of(v)))
+                    }
+                })
+                .collect(),
+        });
         let mut g = Gpm {
             model,
             mesh,
@@ -292,6 +328,7 @@ impl<'m> Gpm<'m> {
             jac_structure: Vec::new(),
             jac_slot: Vec::new(),
             elements,
+            penalty,
             work: RefCell::new(Work::default()),
         };
         // Jacobian structure: run the triplet generator once
@@ -587,10 +624,39 @@ impl<'m> Gpm<'m> {
         Ok(())
     }
 
+    /// The NLP's objective: the model's plus the control penalty.
     pub fn objective_unscaled(&self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok(self.model_objective_unscaled(x)? + self.penalty_unscaled(x))
+    }
+
+    /// The model's own objective (as minimized: negated for `maximize`).
+    pub fn model_objective_unscaled(&self, x: &[f64]) -> Result<f64, EvalError> {
         let mut w = self.work.borrow_mut();
         self.eval_endpoint(x, &mut w)?;
         Ok(w.eout[0])
+    }
+
+    /// The control penalty's value (0 without `control_penalty`).
+    pub fn penalty_unscaled(&self, x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        self.for_each_penalized(|nd, j, m, inv| {
+            let r = (x[j] - m) * inv;
+            sum += 0.5 * nd.wq * r * r;
+        });
+        self.penalty.as_ref().map_or(0.0, |p| p.eps * sum)
+    }
+
+    /// Calls `f(node, variable, middle, 1 / half-width)` for every
+    /// penalized control at every node.
+    fn for_each_penalized(&self, mut f: impl FnMut(&Node, usize, f64, f64)) {
+        let Some(p) = &self.penalty else { return };
+        for nd in &self.nodes {
+            for (c, mh) in p.controls.iter().enumerate() {
+                if let Some((m, inv)) = *mh {
+                    f(nd, self.layout.control(nd.k, nd.i, c), m, inv);
+                }
+            }
+        }
     }
 
     pub fn gradient_unscaled(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
@@ -608,6 +674,11 @@ impl<'m> Gpm<'m> {
             }
         }
         w.ejac = ej;
+        if let Some(p) = &self.penalty {
+            self.for_each_penalized(|nd, j, m, inv| {
+                g[j] += p.eps * nd.wq * (x[j] - m) * inv * inv;
+            });
+        }
         crate::nlp::check_finite(g, |j| {
             (
                 "objective gradient".into(),
@@ -803,6 +874,13 @@ impl<'m> Gpm<'m> {
             let hv = &mut values[el];
             hv.clear();
             hv.resize(nv * nv, 0.0);
+            if let Some(p) = &self.penalty {
+                for (c, mh) in p.controls.iter().enumerate() {
+                    if let Some((_, inv)) = *mh {
+                        hv[(nx + c) * nv + nx + c] += sigma * p.eps * nd.wq * inv * inv;
+                    }
+                }
+            }
             let tder = self.t_deriv(nd);
             // z index -> up to two (v index, coefficient): t depends on t0 and tf
             let map = |i: usize| -> ([(usize, f64); 2], usize) {
