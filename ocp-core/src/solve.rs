@@ -29,7 +29,8 @@ pub struct OcpSolution {
     /// maximum), without the control penalty.
     pub objective: f64,
     /// The control penalty's value at the solution (0 without
-    /// `control_penalty`): the SQP minimized the objective plus this.
+    /// `control_penalty`): the SQP minimized the objective (negated for
+    /// `maximize`) plus this.
     #[serde(default)]
     pub penalty: f64,
     pub statics: Vec<f64>,

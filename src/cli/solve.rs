@@ -656,8 +656,18 @@ fn print_summary(
     );
     if sol.penalty > 0.0 {
         println!(
-            "penalty   {:.10}  (control_penalty: the SQP minimized the objective plus this)",
-            sol.penalty
+            "penalty   {:.10}  (control_penalty: the SQP {} the objective {} this)",
+            sol.penalty,
+            if info.sense == ocp_core::problem::Sense::Maximize {
+                "maximized"
+            } else {
+                "minimized"
+            },
+            if info.sense == ocp_core::problem::Sense::Maximize {
+                "minus"
+            } else {
+                "plus"
+            }
         );
     }
     for (v, x) in info.statics.iter().zip(&sol.statics) {
