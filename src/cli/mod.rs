@@ -42,10 +42,13 @@ usage: ocp <command> [options]
 commands:
   check FILE [--set name=value]... [--deny-warnings]
         parse and check a model file; print a summary, or the diagnostics
-  solve FILE [--guess linear|spline] [--nodes N] [--set name=value]...
-             [--solver key=value]... [--json] [--quiet]
-        solve the problem; exit 0 when solved, 3 when the solver stopped
-        without a solution, 1 for an invalid model, 2 for a bad command line
+  solve FILE [--guess pso|linear|spline|SOLUTION.json] [--rng N] [--nodes N]
+             [--set name=value]... [--solver key=value]... [--json] [--quiet]
+        solve the problem (the default guess: the model's seed block, else
+        linear; --rng overrides the seed's rng; --solver sets any solver
+        option, e.g. mesh=hp, control_penalty=0.05); exit 0 when solved, 3
+        when the solver stopped without a solution, 1 for an invalid model,
+        2 for a bad command line
   solve ... --out DIR   also write summary.json, solution.json, solution.csv and SVG plots
   verify SOLUTION.json MODEL [--samples N] [--json]
         re-run the checks between nodes (dense path constraints, re-simulation,
