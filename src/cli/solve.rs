@@ -233,7 +233,7 @@ fn penalty_hint(model: &dyn OcpModel, run: &RefinedSolution, opts: &Options) -> 
     .then(|| {
         let size = run.solution.objective.abs();
         format!(
-            "the SQP on the finer mesh stopped ({}) before it converged; on bang-bang or singular arcs the control switches move about one node per iteration on fine meshes. A small control penalty usually lets the refinement settle: --solver control_penalty={:.0e} (about 1e-3 of the objective; see docs/solver.md)",
+            "the SQP on the finer mesh stopped ({}) before it converged; on bang-bang or singular arcs the control switches move about one node per iteration on fine meshes. A small control penalty usually lets the refinement settle: --solver control_penalty={:.0e} (about 1e-3 of the objective; a few times more if the refinement still stops; see docs/solver.md)",
             last.status,
             if size > 0.0 { 1e-3 * size } else { 1e-3 }
         )
