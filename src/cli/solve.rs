@@ -736,3 +736,36 @@ fn print_summary(
         run.total_seconds()
     );
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ocp_core::sqp::SqpStatus;
+
+    #[test]
+    fn the_penalty_hint_comes_only_when_a_finer_mesh_ran_out_of_iterations() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/block_move.ocp");
+        let compiled = ocp_dsl::compile_file(&path, &[]).unwrap();
+        let model = &compiled.model;
+        let mut opts = options(model, &[], None, true).unwrap();
+        let (mut run, _) = seed_and_solve(model, &opts, "linear", None, true).unwrap();
+        assert!(
+            penalty_hint(model, &run, &opts).is_none(),
+            "one mesh, solved"
+        );
+        // as if a second, finer mesh had stopped at its iteration limit
+        let mut finer = run.history[0].clone();
+        finer.status = SqpStatus::MaxIterations;
+        run.history.push(finer);
+        run.outcome = MeshOutcome::SolveFailed;
+        let hint = penalty_hint(model, &run, &opts).expect("a hint");
+        // J = 12: a weight of 1e-3 of it
+        assert!(hint.contains("control_penalty=1e-2"), "{hint}");
+        // not with a penalty already set, nor for another failure
+        opts.control_penalty = 0.01;
+        assert!(penalty_hint(model, &run, &opts).is_none());
+        opts.control_penalty = 0.0;
+        run.history.last_mut().unwrap().status = SqpStatus::LocallyInfeasible;
+        assert!(penalty_hint(model, &run, &opts).is_none());
+    }
+}
