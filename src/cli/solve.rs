@@ -655,19 +655,14 @@ fn print_summary(
         info.objective
     );
     if sol.penalty > 0.0 {
+        let (verb, sign) = if info.sense == ocp_core::problem::Sense::Maximize {
+            ("maximized", "minus")
+        } else {
+            ("minimized", "plus")
+        };
         println!(
-            "penalty   {:.10}  (control_penalty: the SQP {} the objective {} this)",
-            sol.penalty,
-            if info.sense == ocp_core::problem::Sense::Maximize {
-                "maximized"
-            } else {
-                "minimized"
-            },
-            if info.sense == ocp_core::problem::Sense::Maximize {
-                "minus"
-            } else {
-                "plus"
-            }
+            "penalty   {:.10}  (control_penalty: the SQP {verb} the objective {sign} this)",
+            sol.penalty
         );
     }
     for (v, x) in info.statics.iter().zip(&sol.statics) {
