@@ -624,7 +624,7 @@ fn the_control_penalty_shifts_the_optimum_as_its_closed_form_says() {
     // (eps/4) integral(u^2): pointwise 2(u - 1) + (eps/2) u = 0, so
     // u = 1/(1 + eps/4). With eps = 4: u = 1/2, the model's objective 1/4
     // and the penalty (eps/4)(1/4) = 1/4 (analytic)
-    let dir = common::scratch_dir("penalty");
+    let dir = scratch_dir("penalty");
     let file = dir.join("pen.ocp");
     std::fs::write(
         &file,

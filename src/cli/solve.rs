@@ -642,20 +642,17 @@ fn print_summary(
 ) {
     let sol = &run.solution;
     let info = model.info();
+    let maximize = info.sense == ocp_core::problem::Sense::Maximize;
     println!("problem   {}", info.name);
     println!("status    {} ({})", sol.status, sol.status.describe());
     println!(
         "objective {:.10}  ({} {})",
         sol.objective,
-        if info.sense == ocp_core::problem::Sense::Maximize {
-            "maximize"
-        } else {
-            "minimize"
-        },
+        if maximize { "maximize" } else { "minimize" },
         info.objective
     );
     if sol.penalty > 0.0 {
-        let (verb, sign) = if info.sense == ocp_core::problem::Sense::Maximize {
+        let (verb, sign) = if maximize {
             ("maximized", "minus")
         } else {
             ("minimized", "plus")

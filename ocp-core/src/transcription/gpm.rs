@@ -55,12 +55,12 @@ impl Default for GpmSettings {
     }
 }
 
-/// The control penalty: its weight and, per control, the middle and the
-/// inverse half-width it is measured with (none for a fixed control).
+/// The control penalty: its weight and the penalized controls (a fixed
+/// one is not) as (control, middle, inverse half-width).
 #[derive(Clone, Debug)]
 struct Penalty {
     eps: f64,
-    controls: Vec<Option<(f64, f64)>>,
+    controls: Vec<(usize, f64, f64)>,
 }
 
 /// Setup errors of the transcription.
@@ -296,12 +296,13 @@ impl<'m> Gpm<'m> {
             controls: info
                 .controls
                 .iter()
-                .map(|v| {
+                .enumerate()
+                .filter_map(|(c, v)| {
                     if v.lower.is_finite() && v.upper.is_finite() {
                         let half = 0.5 * (v.upper - v.lower);
-                        (half > 0.0).then(|| (0.5 * (v.lower + v.upper), 1.0 / half))
+                        (half > 0.0).then(|| (c, 0.5 * (v.lower + v.upper), 1.0 / half))
                     } else {
-                        Some((0.0, 1.0 / scale_of(v)))
+                        Some((c, 0.0, 1.0 / scale_of(v)))
                     }
                 })
                 .collect(),
@@ -639,22 +640,20 @@ impl<'m> Gpm<'m> {
     /// The control penalty's value (0 without `control_penalty`).
     pub fn penalty_unscaled(&self, x: &[f64]) -> f64 {
         let mut sum = 0.0;
-        self.for_each_penalized(|nd, j, m, inv| {
+        self.for_each_penalized(|_, nd, j, m, inv| {
             let r = (x[j] - m) * inv;
             sum += 0.5 * nd.wq * r * r;
         });
         self.penalty.as_ref().map_or(0.0, |p| p.eps * sum)
     }
 
-    /// Calls `f(node, variable, middle, 1 / half-width)` for every
+    /// Calls `f(eps, node, variable, middle, 1 / half-width)` for every
     /// penalized control at every node.
-    fn for_each_penalized(&self, mut f: impl FnMut(&Node, usize, f64, f64)) {
+    fn for_each_penalized(&self, mut f: impl FnMut(f64, &Node, usize, f64, f64)) {
         let Some(p) = &self.penalty else { return };
         for nd in &self.nodes {
-            for (c, mh) in p.controls.iter().enumerate() {
-                if let Some((m, inv)) = *mh {
-                    f(nd, self.layout.control(nd.k, nd.i, c), m, inv);
-                }
+            for &(c, m, inv) in &p.controls {
+                f(p.eps, nd, self.layout.control(nd.k, nd.i, c), m, inv);
             }
         }
     }
@@ -674,11 +673,9 @@ impl<'m> Gpm<'m> {
             }
         }
         w.ejac = ej;
-        if let Some(p) = &self.penalty {
-            self.for_each_penalized(|nd, j, m, inv| {
-                g[j] += p.eps * nd.wq * (x[j] - m) * inv * inv;
-            });
-        }
+        self.for_each_penalized(|eps, nd, j, m, inv| {
+            g[j] += eps * nd.wq * (x[j] - m) * inv * inv;
+        });
         crate::nlp::check_finite(g, |j| {
             (
                 "objective gradient".into(),
@@ -875,10 +872,8 @@ impl<'m> Gpm<'m> {
             hv.clear();
             hv.resize(nv * nv, 0.0);
             if let Some(p) = &self.penalty {
-                for (c, mh) in p.controls.iter().enumerate() {
-                    if let Some((_, inv)) = *mh {
-                        hv[(nx + c) * nv + nx + c] += sigma * p.eps * nd.wq * inv * inv;
-                    }
+                for &(c, _, inv) in &p.controls {
+                    hv[(nx + c) * nv + nx + c] += sigma * p.eps * nd.wq * inv * inv;
                 }
             }
             let tder = self.t_deriv(nd);
