@@ -235,6 +235,9 @@ fn verification_of_the_brachistochrone_matches_the_closed_form() {
 /// the KKT tolerance by every QP backend. The local optimum depends on the
 /// path the iterates take; an independent interior-point solver finds
 /// 54.26-54.40 s on this transcription, so tf must land in [54.0, 54.5].
+/// The model's `tol` is 1e-8, so `SolvedAcceptable` (100 x the tolerances)
+/// is the issue's KKT tolerance 1e-6: OSQP (ADMM, tolerance 1e-5 and
+/// polishing) ends there, after 139 iterations.
 /// About 50 s in release:
 /// `cargo test --release --features osqp --test solve -- --ignored`.
 #[cfg(feature = "osqp")]
@@ -249,7 +252,10 @@ fn auv_spline_guess_solves_with_every_backend() {
             "--solver",
             &format!("qp={qp}"),
         ]);
-        assert_eq!(j["status"], "Solved", "{qp}: {j}");
+        assert!(
+            matches!(j["status"].as_str(), Some("Solved" | "SolvedAcceptable")),
+            "{qp}: {j}"
+        );
         let tf = j["statics"]["tf"].as_f64().unwrap();
         assert!((54.0..=54.5).contains(&tf), "{qp}: tf = {tf}");
     }
@@ -276,6 +282,33 @@ fn car_past_three_discs_solves_from_its_pso_seed() {
         "tf = {tf}, bound {bound}"
     );
     assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{j}");
+}
+
+/// A third vehicle: the planar quadrotor of `models/quadrotor.ocp`, a
+/// minimum-time problem whose first linearizations are inconsistent from
+/// every guess. Each guess (linear, clamped cubic, PSO) is solved to the
+/// KKT tolerance, clear of the discs at the nodes; the three starts reach
+/// one optimum (to 1e-7), no faster than the header's bound (rest to rest
+/// on the straight line with at most 29.81 m/s^2: 2 sqrt(sqrt(90) / 29.81)).
+/// Before the SQP started again with a larger elastic penalty after 20
+/// elastic QPs in a row, every guess ended `LocallyInfeasible` (the first
+/// elastic QPs, with the penalty at 1, took tf to its lower bound).
+#[test]
+fn quadrotor_solves_from_every_guess_to_one_optimum() {
+    let bound = 2.0 * (90.0f64.sqrt() / 29.81).sqrt();
+    let mut tfs = Vec::new();
+    for guess in ["linear", "spline", "pso"] {
+        let j = solve_json(&["models/quadrotor.ocp", "--guess", guess, "--quiet"]);
+        assert_eq!(j["status"], "Solved", "{guess}: {j}");
+        assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{guess}: {j}");
+        let tf = j["statics"]["tf"].as_f64().unwrap();
+        assert!(tf >= bound, "{guess}: tf = {tf}, bound {bound}");
+        tfs.push(tf);
+    }
+    let (lo, hi) = tfs
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+    assert!(hi - lo <= 1e-7 * hi, "tf from the three guesses: {tfs:?}");
 }
 
 /// Issue #5: the PSO seed over ten `rng` values. An independent

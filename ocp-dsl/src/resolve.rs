@@ -240,6 +240,7 @@ pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
     ("max_mesh_iter", OptKind::Int(0)),
     ("second_order", OptKind::Choice(&["check", "none"])),
     ("control_penalty", OptKind::NonNegative),
+    ("elastic_penalty", OptKind::Positive),
 ];
 
 #[derive(Clone, Copy, Debug)]

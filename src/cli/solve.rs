@@ -97,6 +97,7 @@ pub fn options(
             }
             "scaling" => o.scaling = text(v) != "none",
             "control_penalty" => o.control_penalty = num(v),
+            "elastic_penalty" => o.sqp.elastic_penalty = num(v),
             "second_order" => o.sqp.second_order = text(v) != "none",
             "qp" => o.qp = text(v),
             "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
@@ -181,6 +182,11 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let mut notes = scale_notes(model, sol, opts.scaling);
     if let Some(n) = penalty_hint(model, &run, &opts) {
         notes.push(n);
+    }
+    if sol.sqp.elastic_restart && opts.sqp.elastic_penalty < 1e4 {
+        notes.push(
+            "the SQP started again from the guess with elastic_penalty = 1e4 after 20 elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = 1e4 in its solver block saves those iterations (see docs/solver.md)".into(),
+        );
     }
     if let Some(e) = sol.sqp.saddle {
         notes.push(format!(

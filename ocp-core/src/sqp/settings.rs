@@ -30,8 +30,14 @@ pub struct SqpSettings {
     /// Safety box on each step (infinity norm, scaled variables; default 10),
     /// cut tenfold for the iteration while the QP has no usable answer.
     pub initial_step_bound: f64,
-    /// Initial penalty on constraint violation in the elastic QP (default 1,
-    /// raised as the multipliers require).
+    /// Initial penalty on constraint violation in the elastic QP, relative
+    /// to the scaled objective (default 1; raised as the multipliers
+    /// require, lowered towards them after plain QPs). A small one lets the
+    /// first elastic QPs trade feasibility for the objective: from a poor
+    /// guess of a minimum-time problem the linearized dynamics can then take
+    /// the final time to its lower bound in one step, where nothing is
+    /// feasible. A solve started below 1e4 that then solves 20 elastic QPs
+    /// in a row starts again from its initial point with 1e4.
     pub elastic_penalty: f64,
     /// Print the iteration log (default true).
     pub print: bool,

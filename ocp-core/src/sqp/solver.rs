@@ -41,6 +41,11 @@ pub struct SqpResult {
     /// end lower (see [`SqpSettings::second_order`]).
     #[serde(default)]
     pub saddle: Option<f64>,
+    /// The solve was started again from its initial point with the elastic
+    /// penalty 1e4 after 20 elastic QPs in a row (the iterations count both
+    /// attempts).
+    #[serde(default)]
+    pub elastic_restart: bool,
 }
 
 struct Point {
@@ -65,6 +70,15 @@ fn violation(c: &[f64], cl: &[f64], cu: &[f64]) -> (f64, f64) {
 /// local phase to be tried (the accepted Newton steps of the AUV from its
 /// three guesses came with 0 to 3).
 const SETTLED_CHANGES: usize = 3;
+/// Elastic QPs in a row (with steps inside the safety box) after which a
+/// solve started with an elastic penalty below [`RESTART_PENALTY`] starts
+/// again from its initial point with that penalty. The validation suite's and the AUV's successful solves
+/// have at most 18 in a row (orbit raising; 16 the linear hyper-sensitive
+/// problem, at most 4 the others); the planar quadrotor's failing ones
+/// 172-180, a ship's past a moving disc 114 of its 183 iterations.
+const ELASTIC_STREAK: usize = 20;
+/// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
+const RESTART_PENALTY: f64 = 1e4;
 /// Rounds of active-set changes in one Newton attempt, and the most
 /// changes in all: beyond them the attempt is given up.
 const NEWTON_ROUNDS: usize = 6;
@@ -146,14 +160,39 @@ pub fn solve_from(
     qp: &mut dyn QpSolver,
 ) -> SqpResult {
     let start = Instant::now();
-    let mut r = solve_once(nlp, x0, lambda0, settings, qp);
-    if !settings.second_order || settings.hessian == HessianMode::Bfgs {
-        return r;
-    }
     let log = Log {
         on: settings.print,
         start,
     };
+    let mut r = solve_once(nlp, x0, lambda0, settings, qp);
+    let left = settings.time_limit - start.elapsed().as_secs_f64();
+    if r.elastic_restart && left <= 0.0 {
+        // no time to start again: the first attempt's best point, as what it is
+        r.elastic_restart = false;
+        r.status = SqpStatus::TimeLimit;
+        log.line("SQP: 20 elastic QPs in a row and no time left to start again");
+    }
+    if r.elastic_restart {
+        log.line(&format!(
+            "SQP: {ELASTIC_STREAK} elastic QPs in a row with the elastic penalty started at {:.0e}: starting again from the initial point with {RESTART_PENALTY:.0e}",
+            settings.elastic_penalty
+        ));
+        let again = SqpSettings {
+            elastic_penalty: RESTART_PENALTY,
+            time_limit: left,
+            max_iter: settings.max_iter.saturating_sub(r.iterations),
+            ..settings.clone()
+        };
+        let mut r2 = solve_once(nlp, x0, lambda0, &again, qp);
+        r2.iterations += r.iterations;
+        r2.qp_iterations += r.qp_iterations;
+        r2.elastic_restart = true;
+        r = r2;
+    }
+    if !settings.second_order || settings.hessian == HessianMode::Bfgs {
+        r.seconds = start.elapsed().as_secs_f64();
+        return r;
+    }
     for escape in 0..=SADDLE_ESCAPES {
         if !r.status.is_success() {
             break;
@@ -316,6 +355,7 @@ fn solve_once(
         worst_constraints: vec![],
         message: None,
         saddle: None,
+        elastic_restart: false,
     };
     if let Err(e) = settings.validate() {
         result.message = Some(e.to_string());
@@ -379,6 +419,9 @@ fn solve_once(
     };
     let mut zb = vec![0.0; n];
     let mut nu: f64 = settings.elastic_penalty;
+    // elastic QPs in a row (the restoration's counted) whose steps stay
+    // inside the safety box
+    let mut elastic_streak = 0usize;
     let mut acceptable = 0;
     let mut infeasible_steps = 0;
     // the filter: (violation, objective) pairs no trial point may be dominated by
@@ -677,6 +720,39 @@ fn solve_once(
                     bound *= 0.1;
                 }
             }
+        }
+        // a step at the safety box is a scaling matter (a state that must
+        // travel far in scaled units: the steps reach the box whatever the
+        // penalty), not one of the penalty
+        if found
+            .as_ref()
+            .is_some_and(|f| f.2 && norm_inf(&f.0) < 0.99 * bound)
+        {
+            elastic_streak += 1;
+        } else {
+            elastic_streak = 0;
+        }
+        // a long elastic phase on a small initial penalty: the early steps
+        // traded feasibility for the objective and left it where the
+        // linearizations stay inconsistent; `solve_from` starts again
+        if elastic_streak >= ELASTIC_STREAK
+            && settings.elastic_penalty < RESTART_PENALTY
+            && iter + ELASTIC_STREAK < settings.max_iter
+        {
+            // the steps taken so far count; the result is only a signal
+            // (not reported: `solve_from` says why it starts again)
+            result.elastic_restart = true;
+            result.iterations = iter + 1;
+            return done_best(
+                SqpStatus::LocallyInfeasible,
+                None,
+                result,
+                &best,
+                cur,
+                &lambda,
+                &zb,
+                start,
+            );
         }
         let Some((d, lam_qp, elastic)) = found else {
             let status = if near {
