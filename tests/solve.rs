@@ -456,6 +456,41 @@ fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A solver that says why it stopped: sqrt(u^2) has no derivative at
+/// u = 0, where the linear guess puts the control (the middle of its
+/// bounds), so the first Jacobian is NaN. The run exits 3 and the summary
+/// (text and JSON) names the function, the variable and the point.
+#[test]
+fn a_nan_derivative_at_the_guess_is_named_in_the_summary() {
+    let dir = scratch_dir("nan");
+    let f = dir.join("nan.ocp");
+    std::fs::write(
+        &f,
+        "time t in [0, 1];\nstates { x in [-5, 5]; }\ncontrols { u in [-1, 1]; }\n\
+         dynamics { der(x) = u; }\ninitial { x = 0; }\nfinal { x = 0.5; }\n\
+         minimize integral(sqrt(u^2));\n",
+    )
+    .unwrap();
+    let file = f.to_str().unwrap();
+    let (code, out, err) = ocp(&["solve", file, "--json", "--quiet"]);
+    assert_eq!(code, 3, "{out}\n{err}");
+    let j: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(j["status"], "NumericalError", "{j}");
+    let why = j["message"].as_str().unwrap_or_default();
+    assert!(
+        why.contains("integral(sqrt(u^2))") && why.contains("NaN") && why.contains("w.r.t. u at"),
+        "{why}"
+    );
+    let (code, out, _) = ocp(&["solve", file]);
+    assert_eq!(code, 3);
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("why ") && l.contains("NaN")),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// A state the transcription leaves unscaled (no `scale`, no finite bounds
 /// on both sides) whose values pass 100 gets a note in the summary and in
 /// `--json`: here x' = 500 + u - u from x(0) = 0 reaches 500 at t = 1. With

@@ -616,6 +616,7 @@ pub fn summary_json(
     serde_json::json!({
         "problem": info.name,
         "status": sol.status.to_string(),
+        "message": sol.sqp.message.as_ref().filter(|_| !sol.status.is_success()),
         "objective": sol.objective,
         "control_penalty": sol.penalty,
         "statics": statics,
@@ -651,6 +652,14 @@ fn print_summary(
     let maximize = info.sense == ocp_core::problem::Sense::Maximize;
     println!("problem   {}", info.name);
     println!("status    {} ({})", sol.status, sol.status.describe());
+    if let Some(why) = sol
+        .sqp
+        .message
+        .as_ref()
+        .filter(|_| !sol.status.is_success())
+    {
+        println!("why       {why}");
+    }
     println!(
         "objective {:.10}  ({} {})",
         sol.objective,

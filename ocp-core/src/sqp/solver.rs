@@ -357,23 +357,28 @@ fn solve_once(
         saddle: None,
         elastic_restart: false,
     };
-    if let Err(e) = settings.validate() {
-        result.message = Some(e.to_string());
-        return result;
-    }
-    let fail = |mut r: SqpResult, e: EvalError, start: Instant| {
-        r.status = SqpStatus::NumericalError;
-        r.message = Some(e.to_string());
+    // a stop before the first iteration, said in the log too
+    let early = |mut r: SqpResult, status: SqpStatus, why: String| {
+        log.line(&format!("SQP: {status} at the initial point: {why}"));
+        r.status = status;
+        r.message = Some(why);
         r.seconds = start.elapsed().as_secs_f64();
         r
     };
+    if let Err(e) = settings.validate() {
+        let status = result.status;
+        return early(result, status, e.to_string());
+    }
+    let fail =
+        |r: SqpResult, e: EvalError, _: Instant| early(r, SqpStatus::NumericalError, e.to_string());
     let x: Vec<f64> = (0..n).map(|j| x0[j].max(xl[j]).min(xu[j])).collect();
     if let Some(j) = x.iter().position(|v| !v.is_finite()) {
-        result.message = Some(format!(
+        let status = result.status;
+        let why = format!(
             "the initial point is not finite at {}",
             nlp.variable_name(j)
-        ));
-        return result;
+        );
+        return early(result, status, why);
     }
     let eval = |x: Vec<f64>| -> Result<Point, EvalError> {
         let f = nlp.objective(&x)?;
