@@ -72,4 +72,12 @@ fn bad_command_lines_exit_2() {
     let (code, _, err) = ocp(&["check", "models/auv.ocp", "--set", "l1=2"]);
     assert_eq!(code, 1);
     assert!(err.contains("E097"), "{err}");
+    // a name the model does not have: the error says it came from --set and
+    // what can be set (the AUV declares constants only)
+    let (code, _, err) = ocp(&["check", "models/auv.ocp", "--set", "l3=2"]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("cannot override 'l3' (--set)") && err.contains("the model has no parameters"),
+        "{err}"
+    );
 }

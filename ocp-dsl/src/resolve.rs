@@ -2817,13 +2817,23 @@ impl<'a> Resolver<'a> {
                         .filter(|(_, d)| d.kind == DeclKind::Parameter)
                         .map(|(n, _)| n.clone())
                         .collect();
-                    let mut msg =
-                        format!("cannot override '{name}': there is no parameter of that name");
+                    let mut msg = format!(
+                        "cannot override '{name}' (--set): there is no parameter of that name"
+                    );
                     if let Some(s) = suggestions(name, params.iter().map(|s| s.as_str()), 1).first()
                     {
                         msg.push_str(&format!("; did you mean '{s}'?"));
                     }
-                    self.err("E097", Span::new(0, 0), msg);
+                    // the command line has no place in the file: the note
+                    // says what can be set instead
+                    let mut sorted = params.clone();
+                    sorted.sort();
+                    let note = if sorted.is_empty() {
+                        "the model has no parameters; only names declared in parameters { } can be set".to_string()
+                    } else {
+                        format!("the model's parameters: {}", sorted.join(", "))
+                    };
+                    self.err("E097", Span::new(0, 0), msg).notes.push(note);
                 }
             }
         }

@@ -72,10 +72,11 @@ fn violation(c: &[f64], cl: &[f64], cu: &[f64]) -> (f64, f64) {
 const SETTLED_CHANGES: usize = 3;
 /// Elastic QPs in a row (with steps inside the safety box) after which a
 /// solve started with an elastic penalty below [`RESTART_PENALTY`] starts
-/// again from its initial point with that penalty. The validation suite's and the AUV's successful solves
-/// have at most 18 in a row (orbit raising; 16 the linear hyper-sensitive
-/// problem, at most 4 the others); the planar quadrotor's failing ones
-/// 172-180, a ship's past a moving disc 114 of its 183 iterations.
+/// again from its initial point with that penalty. The validation suite's
+/// and the AUV's successful solves have at most 18 in a row (orbit raising;
+/// 16 the linear hyper-sensitive problem, at most 4 the others); the planar
+/// quadrotor's failing ones 172-180, a ship's past a moving disc 114 of its
+/// 183 iterations.
 const ELASTIC_STREAK: usize = 20;
 /// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
 const RESTART_PENALTY: f64 = 1e4;
