@@ -290,7 +290,7 @@ fn car_past_three_discs_solves_from_its_pso_seed() {
 /// KKT tolerance, clear of the discs at the nodes; the three starts reach
 /// one optimum (to 1e-7), no faster than the header's bound (rest to rest
 /// on the straight line with at most 29.81 m/s^2: 2 sqrt(sqrt(90) / 29.81)).
-/// Before the SQP started again with a larger elastic penalty after 20
+/// Before the SQP started again with a larger elastic penalty after 10
 /// elastic QPs in a row, every guess ended `LocallyInfeasible` (the first
 /// elastic QPs, with the penalty at 1, took tf to its lower bound).
 #[test]

@@ -185,7 +185,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
     }
     if sol.sqp.elastic_restart && opts.sqp.elastic_penalty < 1e4 {
         notes.push(
-            "the SQP started again from the guess with elastic_penalty = 1e4 after 20 elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = 1e4 in its solver block saves those iterations (see docs/solver.md)".into(),
+            "the SQP started again from the guess with elastic_penalty = 1e4 after 10 elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = 1e4 in its solver block saves those iterations (see docs/solver.md)".into(),
         );
     }
     if let Some(e) = sol.sqp.saddle {

@@ -36,7 +36,7 @@ pub struct SqpSettings {
     /// first elastic QPs trade feasibility for the objective: from a poor
     /// guess of a minimum-time problem the linearized dynamics can then take
     /// the final time to its lower bound in one step, where nothing is
-    /// feasible. A solve started below 1e4 that then solves 20 elastic QPs
+    /// feasible. A solve started below 1e4 that then solves 10 elastic QPs
     /// in a row starts again from its initial point with 1e4.
     pub elastic_penalty: f64,
     /// Print the iteration log (default true).

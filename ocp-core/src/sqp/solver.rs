@@ -42,7 +42,7 @@ pub struct SqpResult {
     #[serde(default)]
     pub saddle: Option<f64>,
     /// The solve was started again from its initial point with the elastic
-    /// penalty 1e4 after 20 elastic QPs in a row (the iterations count both
+    /// penalty 1e4 after 10 elastic QPs in a row (the iterations count both
     /// attempts).
     #[serde(default)]
     pub elastic_restart: bool,
@@ -72,12 +72,14 @@ fn violation(c: &[f64], cl: &[f64], cu: &[f64]) -> (f64, f64) {
 const SETTLED_CHANGES: usize = 3;
 /// Elastic QPs in a row (with steps inside the safety box) after which a
 /// solve started with an elastic penalty below [`RESTART_PENALTY`] starts
-/// again from its initial point with that penalty. The validation suite's
-/// and the AUV's successful solves have at most 18 in a row (orbit raising;
-/// 16 the linear hyper-sensitive problem, at most 4 the others); the planar
-/// quadrotor's failing ones 172-180, a ship's past a moving disc 114 of its
-/// 183 iterations.
-const ELASTIC_STREAK: usize = 20;
+/// again from its initial point with that penalty. Among the validation
+/// suite's and the AUV's solves the longest such runs are 18 (orbit
+/// raising, which then takes 55 iterations over its meshes instead of
+/// 260), 7 (the linear hyper-sensitive problem) and at most 4 (the rest);
+/// the planar quadrotor's failing solves had 172-180, a ship's past a
+/// moving disc 114 of its 183 iterations. With 20 the quadrotor took 36-44
+/// iterations, with 10 26-34.
+const ELASTIC_STREAK: usize = 10;
 /// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
 const RESTART_PENALTY: f64 = 1e4;
 /// Rounds of active-set changes in one Newton attempt, and the most
@@ -171,7 +173,9 @@ pub fn solve_from(
         // no time to start again: the first attempt's best point, as what it is
         r.elastic_restart = false;
         r.status = SqpStatus::TimeLimit;
-        log.line("SQP: 20 elastic QPs in a row and no time left to start again");
+        log.line(&format!(
+            "SQP: {ELASTIC_STREAK} elastic QPs in a row and no time left to start again"
+        ));
     }
     if r.elastic_restart {
         log.line(&format!(
