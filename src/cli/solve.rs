@@ -183,10 +183,11 @@ pub fn run(args: &mut Args) -> Result<i32> {
     if let Some(n) = penalty_hint(model, &run, &opts) {
         notes.push(n);
     }
-    if sol.sqp.elastic_restart && opts.sqp.elastic_penalty < 1e4 {
-        notes.push(
-            "the SQP started again from the guess with elastic_penalty = 1e4 after 10 elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = 1e4 in its solver block saves those iterations (see docs/solver.md)".into(),
-        );
+    if sol.sqp.elastic_restart {
+        use ocp_core::sqp::{ELASTIC_STREAK, RESTART_PENALTY};
+        notes.push(format!(
+            "the SQP started again from the guess with elastic_penalty = {RESTART_PENALTY:.0e} after {ELASTIC_STREAK} elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = {RESTART_PENALTY:.0e} in its solver block saves those iterations (see docs/solver.md)"
+        ));
     }
     if let Some(e) = sol.sqp.saddle {
         notes.push(format!(

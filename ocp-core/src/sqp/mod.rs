@@ -9,5 +9,5 @@ mod status;
 
 pub use hessian::{bfgs_update, convexify};
 pub use settings::{HessianMode, SettingsError, SqpSettings};
-pub use solver::{solve, solve_from, SqpResult};
+pub use solver::{solve, solve_from, SqpResult, ELASTIC_STREAK, RESTART_PENALTY};
 pub use status::SqpStatus;

@@ -79,9 +79,9 @@ const SETTLED_CHANGES: usize = 3;
 /// the planar quadrotor's failing solves had 172-180, a ship's past a
 /// moving disc 114 of its 183 iterations. With 20 the quadrotor took 36-44
 /// iterations, with 10 26-34.
-const ELASTIC_STREAK: usize = 10;
+pub const ELASTIC_STREAK: usize = 10;
 /// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
-const RESTART_PENALTY: f64 = 1e4;
+pub const RESTART_PENALTY: f64 = 1e4;
 /// Rounds of active-set changes in one Newton attempt, and the most
 /// changes in all: beyond them the attempt is given up.
 const NEWTON_ROUNDS: usize = 6;
@@ -374,8 +374,7 @@ fn solve_once(
         let status = result.status;
         return early(result, status, e.to_string());
     }
-    let fail =
-        |r: SqpResult, e: EvalError, _: Instant| early(r, SqpStatus::NumericalError, e.to_string());
+    let fail = |r: SqpResult, e: EvalError| early(r, SqpStatus::NumericalError, e.to_string());
     let x: Vec<f64> = (0..n).map(|j| x0[j].max(xl[j]).min(xu[j])).collect();
     if let Some(j) = x.iter().position(|v| !v.is_finite()) {
         let status = result.status;
@@ -393,16 +392,16 @@ fn solve_once(
     };
     let mut cur = match eval(x) {
         Ok(p) => p,
-        Err(e) => return fail(result, e, start),
+        Err(e) => return fail(result, e),
     };
     let mut g = vec![0.0; n];
     if let Err(e) = nlp.gradient(&cur.x, &mut g) {
-        return fail(result, e, start);
+        return fail(result, e);
     }
     let mut jac = Assembler::new(m, n, nlp.jacobian_structure());
     let mut jv = vec![0.0; nlp.jacobian_structure().len()];
     if let Err(e) = nlp.jacobian(&cur.x, &mut jv) {
-        return fail(result, e, start);
+        return fail(result, e);
     }
     jac.fill(&jv);
 
