@@ -1,5 +1,8 @@
 //! The `ocp` command line. All logic lives in the crates; see `ocp help`.
+
+mod cli;
+
 fn main() {
-    let code = ocp::cli::run(std::env::args().collect());
+    let code = cli::run(std::env::args().collect());
     std::process::exit(code);
 }

@@ -65,7 +65,6 @@ fn transcription_matches_the_independent_solution() {
     let xs = gpm.scale_point(&x);
     gpm.scale_rows_at(&xs);
     let settings = SqpSettings {
-        print: false,
         ..SqpSettings::default()
     };
     let r = solve(&gpm, &xs, &settings, backend("clarabel").unwrap().as_mut());

@@ -1,10 +1,11 @@
 //! Continuous optimal control problems, their Gauss pseudospectral
 //! transcription and the sparse SQP that solves it.
 pub mod nlp;
+pub mod observe;
 pub mod problem;
 pub mod qp;
-pub mod report;
 pub mod seed;
+pub mod settings;
 pub mod solve;
 pub mod sparse;
 pub mod sqp;
@@ -12,3 +13,4 @@ pub mod transcription;
 pub mod verify;
 
 pub use problem::{OcpModel, ProblemInfo};
+pub use settings::Settings;

@@ -2,9 +2,11 @@
 //! from an initial guess, with the result in the problem's own terms.
 
 use crate::nlp::Nlp;
+use crate::observe::{Event, MeshReport, Observer, Silent};
 use crate::problem::{OcpModel, Sense};
 use crate::qp::QpSolver;
 use crate::seed::InitialGuess;
+use crate::settings::{MeshMode, Settings};
 use crate::sqp::{self, SqpResult, SqpSettings, SqpStatus};
 use crate::transcription::mesh::{RefineSettings, RefineStop};
 use crate::transcription::{Costates, Gpm, GpmSettings, Mesh, Trajectory, TranscriptionError};
@@ -48,14 +50,28 @@ pub struct OcpSolution {
     pub sqp: SqpResult,
 }
 
-/// Solves `model` from `guess`.
+impl SolveOptions {
+    /// The first mesh, transcription, SQP and refinement of `settings`:
+    /// `nodes` points over [`Settings::first_mesh_intervals`] intervals.
+    pub fn from_settings(settings: &Settings) -> SolveOptions {
+        let k = settings.first_mesh_intervals();
+        SolveOptions {
+            mesh: Mesh::uniform(k, settings.nodes.div_ceil(k).max(1)),
+            gpm: settings.gpm.clone(),
+            sqp: settings.sqp.clone(),
+            refine: (settings.mesh == MeshMode::Hp).then(|| settings.refine.clone()),
+        }
+    }
+}
+
+/// Solves `model` from `guess`, reporting nothing.
 pub fn solve(
     model: &dyn OcpModel,
     guess: &InitialGuess,
     options: &SolveOptions,
     qp: &mut dyn QpSolver,
 ) -> Result<OcpSolution, TranscriptionError> {
-    Ok(solve_keep(model, guess, options, qp)?.1)
+    Ok(solve_keep(model, guess, options, qp, &Silent)?.1)
 }
 
 /// [`solve`], keeping the transcription (its scaling) for a later solve
@@ -65,13 +81,14 @@ fn solve_keep<'m>(
     guess: &InitialGuess,
     options: &SolveOptions,
     qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
 ) -> Result<(Gpm<'m>, OcpSolution), TranscriptionError> {
     let mut gpm = Gpm::try_new(model, options.mesh.clone(), &options.gpm)?;
     let x0 = gpm.initial_point(guess)?;
     if options.gpm.scaling {
         gpm.scale_rows_at(&x0);
     }
-    let r = sqp::solve(&gpm, &x0, &options.sqp, qp);
+    let r = sqp::solve_from(&gpm, &x0, None, &options.sqp, qp, observer);
     let sol = solution_of(&gpm, r);
     Ok((gpm, sol))
 }
@@ -199,19 +216,20 @@ pub fn trajectory_guess(traj: Trajectory) -> InitialGuess<'static> {
 /// Solves on `options.mesh`, then, with `options.refine`, refines the mesh
 /// until every interval's ODE error and dense-grid margin meet the
 /// tolerances, warm-starting each mesh from the previous solution. Without
-/// `refine` this is [`solve`] with a one-entry history.
+/// `refine` this is [`solve`] with a one-entry history. The SQP's and the
+/// refinement's progress go to `observer`.
 pub fn solve_refined(
     model: &dyn OcpModel,
     guess: &InitialGuess,
     options: &SolveOptions,
     qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
 ) -> Result<RefinedSolution, TranscriptionError> {
     let started = std::time::Instant::now();
-    let print = options.sqp.print;
     let mut history = Vec::new();
     let tight = options.sqp.tol;
     let Some(rs) = &options.refine else {
-        let sol = solve(model, guess, options, qp)?;
+        let sol = solve_keep(model, guess, options, qp, observer)?.1;
         let check = check_mesh(model, &sol.trajectory, 100);
         history.push(entry(&sol, &check, tight, false));
         return Ok(RefinedSolution {
@@ -233,7 +251,7 @@ pub fn solve_refined(
     let mut opts = options.clone();
     opts.sqp.tol = step_tol;
     // `sol` and the transcription it was solved on
-    let (mut gpm, mut sol) = solve_keep(model, guess, &opts, qp)?;
+    let (mut gpm, mut sol) = solve_keep(model, guess, &opts, qp, observer)?;
     // the tolerance `sol` was solved to
     let mut sol_tol = opts.sqp.tol;
     // whether `sol` is the previous entry's mesh solved again
@@ -253,34 +271,20 @@ pub fn solve_refined(
         let check = check_mesh(model, &sol.trajectory, 100);
         history.push(entry(&sol, &check, sol_tol, sol_again));
         sol_again = false;
-        if print {
+        {
             let e = &history[history.len() - 1];
-            let backed = sol
+            let backed_off = sol
                 .mesh
                 .intervals
                 .iter()
                 .filter(|iv| iv.backoff.iter().chain(&iv.state_backoff).any(|&b| b > 0.0))
                 .count();
-            let backed = if backed > 0 {
-                format!(" ({backed} backed off)")
-            } else {
-                String::new()
-            };
-            // a mesh solved again keeps its number
-            let number = refinements(&history);
-            let again = if e.again { " again" } else { "" };
-            eprintln!(
-                "mesh {number:>2}{again}: {:>3} intervals{backed} {:>4} points  {} (tol {:.0e})  J = {:.10}  {:>3} it  ode error {:.2e}  margin {:+.2e}  {:.2} s",
-                e.intervals,
-                e.points,
-                e.status,
-                e.tol,
-                e.objective,
-                e.iterations,
-                e.max_ode_error,
-                e.min_margin,
-                started.elapsed().as_secs_f64()
-            );
+            observer.observe(&Event::Mesh(MeshReport {
+                number: refinements(&history),
+                entry: e,
+                backed_off,
+                seconds: started.elapsed().as_secs_f64(),
+            }));
         }
         // a finer mesh's solve that stalled in its line search at a point
         // meeting the constraints (the AUV's ninth mesh: violation 7e-13,
@@ -336,21 +340,26 @@ pub fn solve_refined(
                 // transcription (a fresh one would scale its rows at this
                 // point, and the moon lander's dual infeasibility then
                 // measured 8e-6 there, against 1e-7 when it was solved)
-                let r = sqp::solve_from(&gpm, &sol.sqp.x, Some(&sol.sqp.lambda), &again_sqp, qp);
+                let r = sqp::solve_from(
+                    &gpm,
+                    &sol.sqp.x,
+                    Some(&sol.sqp.lambda),
+                    &again_sqp,
+                    qp,
+                    observer,
+                );
                 let again = solution_of(&gpm, r);
                 if !again.status.is_success() {
                     // the first answer stands, as what it is against `tol`
-                    if print {
-                        eprintln!(
-                            "mesh {:>2} again: the solve to tol {:.0e} ended {} after {} iterations ({:.2} s); the answer is the one to {:.0e}",
-                            refinements(&history),
-                            tight,
-                            again.status,
-                            again.iterations,
-                            again.seconds,
-                            sol_tol
-                        );
-                    }
+                    observer.observe(&Event::MeshNote(&format!(
+                        "mesh {:>2} again: the solve to tol {:.0e} ended {} after {} iterations ({:.2} s); the answer is the one to {:.0e}",
+                        refinements(&history),
+                        tight,
+                        again.status,
+                        again.iterations,
+                        again.seconds,
+                        sol_tol
+                    )));
                     return Ok(done(answer(sol, sol_tol), history, outcome));
                 }
                 sol = again;
@@ -375,9 +384,9 @@ pub fn solve_refined(
         // is no better a start than the original guess
         let (next_gpm, next_sol) = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
             let warm = trajectory_guess(sol.trajectory.clone());
-            solve_keep(model, &warm, &opts, qp)?
+            solve_keep(model, &warm, &opts, qp, observer)?
         } else {
-            solve_keep(model, guess, &opts, qp)?
+            solve_keep(model, guess, &opts, qp, observer)?
         };
         gpm = next_gpm;
         let previous = std::mem::replace(&mut sol, next_sol);

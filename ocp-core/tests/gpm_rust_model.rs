@@ -49,7 +49,7 @@ impl Linear {
             initial_fixed: vec![Some(1.0)],
             final_fixed: vec![None],
             seed: None,
-            solver_options: vec![],
+            solver: Default::default(),
         };
         // z = [x, u, (tf), t]
         let t = 2 + ns;

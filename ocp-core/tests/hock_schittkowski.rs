@@ -332,7 +332,6 @@ fn run(mode: HessianMode) {
                 tol,
                 constr_tol: tol,
                 max_iter: 500,
-                print: std::env::var("HS_PRINT").is_ok_and(|v| v == p.name),
                 hessian: mode,
                 ..SqpSettings::default()
             };
@@ -384,7 +383,6 @@ fn infeasible_problem_is_reported() {
             &nlp,
             &p.x0,
             &SqpSettings {
-                print: false,
                 ..SqpSettings::default()
             },
             backend(qp_name).unwrap().as_mut(),
@@ -412,7 +410,6 @@ fn nan_at_the_start_names_the_function() {
         &nlp,
         &p.x0,
         &SqpSettings {
-            print: false,
             ..SqpSettings::default()
         },
         backend("clarabel").unwrap().as_mut(),
@@ -445,7 +442,6 @@ fn a_saddle_point_is_left_for_a_minimum() {
         let nlp = to_nlp(&p);
         let run = |second_order| {
             let settings = SqpSettings {
-                print: false,
                 second_order,
                 ..SqpSettings::default()
             };

@@ -328,6 +328,8 @@ pub enum Item {
     Guess(Vec<GuessEntry>),
     Seed(Seed),
     Solver(Vec<SolverEntry>),
+    /// `allow W080, W083;`: warning codes not to report for this model.
+    Allow(Vec<Ident>),
 }
 
 /// A parsed file: the optional header and the blocks in source order.

@@ -241,7 +241,8 @@ fn rule_name(r: &Rule) -> String {
         | Rule::objective
         | Rule::guess
         | Rule::seed
-        | Rule::solver => "a block",
+        | Rule::solver
+        | Rule::allow => "a block",
         Rule::value_decl | Rule::var_decl => "a declaration",
         Rule::constraint | Rule::con_for => "a constraint",
         Rule::dyn_eq => "an equation 'der(x) = ...;'",
@@ -561,6 +562,12 @@ fn build_file(file: Pair<Rule>) -> File {
             Rule::guess => Item::Guess(p.into_inner().map(guess_entry).collect()),
             Rule::seed => Item::Seed(seed(p)),
             Rule::solver => Item::Solver(p.into_inner().map(solver_entry).collect()),
+            Rule::allow => Item::Allow(
+                p.into_inner()
+                    .filter(|q| q.as_rule() == Rule::ident)
+                    .map(ident)
+                    .collect(),
+            ),
             Rule::EOI => continue,
             r => unreachable!("unexpected rule {r:?} at file level"),
         };

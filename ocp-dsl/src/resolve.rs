@@ -8,9 +8,10 @@ use crate::diagnostics::{suggestions, Diagnostic, SourceFile};
 use crate::ir::{BFn, Ex, Input, Kind, Range, UFn, Variability};
 use crate::units::{eval_unit, Dim, Ratio};
 use ocp_core::problem::{
-    ConstraintInfo, OptionValue, ProblemInfo, SeedSpec, Sense as CoreSense, TimeEnd, TimeInfo,
-    VariableInfo,
+    ConstraintInfo, ProblemInfo, SeedSpec, Sense as CoreSense, TimeEnd, TimeInfo, VariableInfo,
 };
+use ocp_core::seed::pso::PsoSettings;
+use ocp_core::settings::{OptionValue, SettingError, Settings};
 use std::collections::{HashMap, HashSet};
 use std::ops::{Add, Div, Mul, Sub};
 
@@ -221,39 +222,6 @@ pub struct Resolved {
     pub control_guess: Vec<Option<Ex>>,
 }
 
-/// The solver options the toolkit knows, with their value types.
-pub const SOLVER_OPTIONS: &[(&str, OptKind)] = &[
-    ("nodes", OptKind::Int(2)),
-    ("segments", OptKind::Int(1)),
-    ("tol", OptKind::Positive),
-    ("constr_tol", OptKind::Positive),
-    ("max_iter", OptKind::Int(1)),
-    ("hessian", OptKind::Choice(&["exact", "bfgs"])),
-    ("merit", OptKind::Choice(&["l1"])),
-    ("scaling", OptKind::Choice(&["bounds", "none"])),
-    ("print_level", OptKind::Int(0)),
-    ("output", OptKind::Text),
-    ("qp", OptKind::Choice(&["ipm", "clarabel", "osqp"])),
-    ("time_limit", OptKind::Positive),
-    ("mesh", OptKind::Choice(&["none", "hp"])),
-    ("mesh_tol", OptKind::Positive),
-    ("max_mesh_iter", OptKind::Int(0)),
-    ("second_order", OptKind::Choice(&["check", "none"])),
-    ("control_penalty", OptKind::NonNegative),
-    ("elastic_penalty", OptKind::Positive),
-];
-
-#[derive(Clone, Copy, Debug)]
-pub enum OptKind {
-    /// An integer at least this large.
-    Int(i64),
-    Positive,
-    /// A finite number at least 0.
-    NonNegative,
-    Choice(&'static [&'static str]),
-    Text,
-}
-
 /// The settings of `seed pso { }`, with their kinds.
 const SEED_KEYS: &[&str] = &[
     "plane",
@@ -391,9 +359,46 @@ pub fn resolve(
     // one diagnostic per (code, place): an inlined function reports once
     let mut seen = HashSet::new();
     diags.retain(|d| seen.insert((d.code, d.primary.span, d.message.clone())));
+    apply_allows(file, &mut diags);
     diags.sort_by_key(|d| (d.severity, d.primary.span.start));
     let has_errors = diags.iter().any(|d| d.is_error());
     (if has_errors { None } else { out }, diags)
+}
+
+/// The warning codes of the catalogue (section 3.3), which `allow` takes.
+pub const WARNING_CODES: &[&str] = &[
+    "W041", "W045", "W046", "W051", "W080", "W081", "W082", "W083", "W091",
+];
+
+/// Drops the warnings whose codes the file's `allow` items name; a name
+/// that is not a warning code is an error where it is written.
+fn apply_allows(file: &ast::File, diags: &mut Vec<Diagnostic>) {
+    let mut allowed = HashSet::new();
+    for (item, _) in &file.items {
+        let Item::Allow(codes) = item else { continue };
+        for c in codes {
+            if WARNING_CODES.contains(&c.name.as_str()) {
+                allowed.insert(c.name.clone());
+            } else {
+                let what = if c.name.starts_with('E') || c.name.starts_with('P') {
+                    "an error code: errors cannot be allowed"
+                } else {
+                    "not a warning code"
+                };
+                diags.push(Diagnostic::error(
+                    "E099",
+                    c.span,
+                    format!("'{}' is {what}", c.name),
+                ));
+                diags
+                    .last_mut()
+                    .unwrap()
+                    .helps
+                    .push(format!("allow takes {}", WARNING_CODES.join(", ")));
+            }
+        }
+    }
+    diags.retain(|d| d.is_error() || !allowed.contains(d.code));
 }
 
 impl<'a> Resolver<'a> {
@@ -813,11 +818,20 @@ impl<'a> Resolver<'a> {
     fn lower_const_in(&mut self, e: &Expr, what: &str, sc: &Scope) -> Option<(f64, U)> {
         let saved = std::mem::replace(&mut self.const_what, what.to_string());
         let saved_span = self.const_expr.replace(e.span);
+        let errors_before = self.diags.iter().filter(|d| d.is_error()).count();
         let l = self.lower(e, Ctx::Const, sc);
         self.const_what = saved;
         self.const_expr = saved_span;
         let l = l?;
         match l.ex.as_const() {
+            // a NaN (0/0 and the like) is no value: reported once where it
+            // is written, and not passed on to bounds, guesses or checks
+            Some(v) if v.is_nan() => {
+                if self.diags.iter().filter(|d| d.is_error()).count() == errors_before {
+                    self.err("E031", e.span, format!("{what} is not a number (NaN)"));
+                }
+                None
+            }
             Some(v) => Some((v, l.unit)),
             None => {
                 // an input slipped through (should have been reported)
@@ -3055,7 +3069,7 @@ impl<'a> Resolver<'a> {
         // guesses, seed, solver options
         let (static_guess, state_guess, control_guess) = self.guesses(file);
         let seed = self.seed(file, &initial_fixed, &final_fixed);
-        let solver_options = self.solver_options(file);
+        let solver = self.solver_settings(file);
 
         // W046: a fixed end that violates a state-only path constraint
         for (end, fixed) in [("initial", &initial_fixed), ("final", &final_fixed)] {
@@ -3123,7 +3137,7 @@ impl<'a> Resolver<'a> {
             initial_fixed: initial_fixed.iter().map(|f| f.map(|(v, _)| v)).collect(),
             final_fixed: final_fixed.iter().map(|f| f.map(|(v, _)| v)).collect(),
             seed,
-            solver_options,
+            solver,
         };
         Some(Resolved {
             info,
@@ -3931,16 +3945,24 @@ impl<'a> Resolver<'a> {
             );
             ok = false;
         }
-        ok.then(|| SeedSpec {
-            kind: "pso".into(),
+        let mut pso = PsoSettings::default();
+        for (k, v) in &settings {
+            let known = pso.set(k, *v);
+            debug_assert!(known, "seed key {k} checked above");
+        }
+        ok.then_some(SeedSpec {
             plane,
             heading,
-            settings,
+            pso,
         })
     }
 
-    fn solver_options(&mut self, file: &'a ast::File) -> Vec<(String, OptionValue)> {
-        let mut out: Vec<(String, OptionValue)> = Vec::new();
+    /// The `solver { }` block as typed settings: each key is set in turn on
+    /// the defaults (a later key wins), and a key or value the settings
+    /// refuse is reported where it is written. Dotted keys are reserved for
+    /// back-end namespaces and ignored.
+    fn solver_settings(&mut self, file: &'a ast::File) -> Settings {
+        let mut out = Settings::default();
         for (item, _) in &file.items {
             let Item::Solver(entries) = item else {
                 continue;
@@ -3965,28 +3987,23 @@ impl<'a> Resolver<'a> {
                     }
                 };
                 if key.contains('.') {
-                    out.push((key.to_string(), value));
                     continue;
                 }
-                if let Some(v) = check_option(key, &value) {
-                    match v {
-                        Ok(()) => {
-                            out.retain(|(k, _)| k != key);
-                            out.push((key.to_string(), value));
+                match out.set(key, &value) {
+                    Ok(()) => {}
+                    Err(SettingError::Unknown { .. }) => {
+                        let names: Vec<&str> = Settings::keys().collect();
+                        let mut msg = format!("unknown solver option '{key}'");
+                        if let Some(s) = suggestions(key, names.iter().copied(), 1).first() {
+                            msg.push_str(&format!("; did you mean '{s}'?"));
                         }
-                        Err(msg) => {
-                            self.err("E096", e.value_span, msg);
-                        }
+                        self.err("E095", e.key.span, msg)
+                            .helps
+                            .push(format!("options are: {}", names.join(", ")));
                     }
-                } else {
-                    let names: Vec<&str> = SOLVER_OPTIONS.iter().map(|(n, _)| *n).collect();
-                    let mut msg = format!("unknown solver option '{key}'");
-                    if let Some(s) = suggestions(key, names.iter().copied(), 1).first() {
-                        msg.push_str(&format!("; did you mean '{s}'?"));
+                    Err(err) => {
+                        self.err("E096", e.value_span, err.to_string());
                     }
-                    self.err("E095", e.key.span, msg)
-                        .helps
-                        .push(format!("options are: {}", names.join(", ")));
                 }
             }
         }
@@ -3994,47 +4011,13 @@ impl<'a> Resolver<'a> {
     }
 }
 
-/// Checks a solver option against the schema: `None` if the key is
-/// unknown, `Some(Err(message))` for a bad value.
-/// Largest value of an integer solver option.
-const MAX_INT_OPTION: f64 = 1e7;
-
-pub fn check_option(key: &str, value: &OptionValue) -> Option<Result<(), String>> {
-    let (_, kind) = SOLVER_OPTIONS.iter().find(|(k, _)| *k == key)?;
-    let shown = match value {
-        OptionValue::Number(v) => fmt_num(*v),
-        OptionValue::Text(t) => format!("'{t}'"),
-    };
-    Some(match (kind, value) {
-        (OptKind::Int(min), OptionValue::Number(v))
-            if v.fract() == 0.0 && *v >= *min as f64 && *v <= MAX_INT_OPTION =>
-        {
-            Ok(())
-        }
-        (OptKind::Int(min), _) => Err(format!(
-            "'{key}' must be an integer from {min} to {MAX_INT_OPTION}, found {shown}"
-        )),
-        (OptKind::Positive, OptionValue::Number(v)) if *v > 0.0 && v.is_finite() => Ok(()),
-        (OptKind::Positive, _) => Err(format!("'{key}' must be a positive number, found {shown}")),
-        (OptKind::NonNegative, OptionValue::Number(v)) if *v >= 0.0 && v.is_finite() => Ok(()),
-        (OptKind::NonNegative, _) => Err(format!(
-            "'{key}' must be a number at least 0, found {shown}"
-        )),
-        (OptKind::Choice(c), OptionValue::Text(t)) if c.contains(&t.as_str()) => Ok(()),
-        (OptKind::Choice(c), _) => Err(format!(
-            "'{key}' must be one of {}, found {shown}",
-            c.join(", ")
-        )),
-        (OptKind::Text, OptionValue::Text(_)) => Ok(()),
-        (OptKind::Text, _) => Err(format!("'{key}' must be a string, found {shown}")),
-    })
-}
-
 fn default_static_guess(v: &VarData) -> f64 {
     if v.lo.is_finite() && v.hi.is_finite() {
         0.5 * (v.lo + v.hi)
     } else {
-        0.0f64.clamp(v.lo, v.hi)
+        // max/min rather than clamp: bounds already reported as crossed
+        // (E040) must not panic here
+        0.0f64.max(v.lo).min(v.hi)
     }
 }
 

@@ -111,7 +111,7 @@ fn every_code_of_the_catalogue_has_a_file() {
         "E023", "E024", "E025", "E026", "E027", "E028", "E029", "E030", "E031", "E032", "E040",
         "W041", "E042", "E043", "E044", "W045", "W046", "E050", "W051", "E052", "E070", "E071",
         "E072", "E073", "E074", "W080", "W081", "W082", "W083", "E084", "E090", "W091", "E092",
-        "E095", "E096", "E097", "E098",
+        "E095", "E096", "E097", "E098", "E099",
     ];
     for c in codes {
         assert!(
@@ -204,4 +204,25 @@ fn a_non_ascii_letter_in_a_name_is_explained() {
         "{}",
         d.message
     );
+}
+
+#[test]
+fn allow_drops_the_warnings_it_names_and_no_others() {
+    let body = "time t in [0, 1];\nstates { x; }\ncontrols { u; }\ndynamics { der(x) = abs(u) + sqrt(x); }\nminimize integral(u^2);\n";
+    let codes = |text: &str| -> Vec<&'static str> {
+        let c = compile_str("allow.ocp", text, &[]).unwrap();
+        c.warnings.iter().map(|d| d.code).collect()
+    };
+    let all = codes(body);
+    assert!(all.contains(&"W080") && all.contains(&"W083"), "{all:?}");
+    let some = codes(&format!("allow W080;\n{body}"));
+    assert!(
+        !some.contains(&"W080") && some.contains(&"W083"),
+        "{some:?}"
+    );
+    let none = codes(&format!("allow W080, W083;\n{body}"));
+    assert!(none.is_empty(), "{none:?}");
+    // a misspelt code is an error, not a silent no-op
+    let e = compile_str("allow.ocp", &format!("allow W08;\n{body}"), &[]).unwrap_err();
+    assert!(e.diagnostics().iter().any(|d| d.code == "E099"), "{e}");
 }

@@ -1,6 +1,8 @@
 use super::args::{parse_sets, Args};
-use super::solve::{default_kind, options, seed_and_solve};
+use super::log::StderrLog;
+use super::solve::{options, seed_and_solve};
 use anyhow::{Context, Result};
+use ocp::Guess;
 use ocp_core::OcpModel;
 use std::time::Instant;
 
@@ -43,29 +45,34 @@ pub fn run(args: &mut Args) -> Result<i32> {
         Err(e) => return Err(e.into()),
     };
     let model = &compiled.model;
-    let opts = options(model, &solver_kv, nodes, true)?;
-    let mut guesses = vec!["linear", "spline"];
+    let opts = options(model, &solver_kv, nodes)?;
+    let quiet = StderrLog {
+        quiet: true,
+        verbose: false,
+    };
+    let mut guesses = vec![("linear", Guess::Linear), ("spline", Guess::Spline)];
     if model.info().seed.is_some() {
-        guesses.push("pso");
+        guesses.push(("pso", Guess::Pso { rng: None }));
     }
     println!(
         "{}: {} LG points, {} QP, median of {repeat} run(s)",
         model.info().name,
         opts.nodes,
-        opts.qp
+        opts.qp.name()
     );
     println!(
         "{:<8} {:>12} {:>18} {:>6} {:>9} {:>9} {:>9}",
         "guess", "objective", "status", "iter", "seed s", "solve s", "total s"
     );
     let mut totals = Vec::new();
-    for g in &guesses {
+    for (name, g) in &guesses {
         let (mut obj, mut it, mut seed, mut sol_t, mut tot) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut status = String::new();
         for _ in 0..repeat.max(1) {
             let t0 = Instant::now();
-            let (r, ts) = seed_and_solve(model, &opts, g, None, true)?;
+            let solution = seed_and_solve(model, &opts, g, &quiet, false)?;
+            let (r, ts) = (&solution.run, solution.seed_seconds);
             let s = &r.solution;
             obj.push(s.objective);
             it.push(r.total_iterations() as f64);
@@ -78,7 +85,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
         totals.push(total);
         println!(
             "{:<8} {:>12.5} {:>18} {:>6.0} {:>9.3} {:>9.3} {:>9.3}",
-            g,
+            name,
             median(obj),
             status,
             median(it),
@@ -139,9 +146,14 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
             }
         };
         let model = &compiled.model;
-        let opts = options(model, solver_kv, None, true)?;
+        let opts = options(model, solver_kv, None)?;
         let t0 = Instant::now();
-        let (r, _) = seed_and_solve(model, &opts, default_kind(model), None, true)?;
+        let quiet = StderrLog {
+            quiet: true,
+            verbose: false,
+        };
+        let solution = seed_and_solve(model, &opts, &Guess::Auto, &quiet, false)?;
+        let r = &solution.run;
         let s = &r.solution;
         let secs = t0.elapsed().as_secs_f64();
         let (rs, es) = match reference {

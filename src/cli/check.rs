@@ -128,11 +128,7 @@ pub fn summary(info: &ProblemInfo) -> String {
             .iter()
             .map(|&i| info.states[i].name.as_str())
             .collect();
-        s.push_str(&format!(
-            "  seed: {} on ({})\n",
-            seed.kind,
-            plane.join(", ")
-        ));
+        s.push_str(&format!("  seed: pso on ({})\n", plane.join(", ")));
     }
     s
 }

@@ -3,10 +3,11 @@
 mod args;
 mod bench;
 mod check;
+mod log;
 mod solve;
 mod verify;
 
-pub use args::Args;
+use args::Args;
 
 /// Runs the command line; returns the process exit code.
 pub fn run(argv: Vec<String>) -> i32 {

@@ -1,123 +1,43 @@
 use super::args::{parse_sets, Args};
+use super::log::StderrLog;
 use anyhow::{bail, Context, Result};
-use ocp_core::problem::OptionValue;
-use ocp_core::qp;
-use ocp_core::seed::pso::{pso_seed, PsoSettings};
-use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
-use ocp_core::solve::{solve_refined, MeshOutcome, OcpSolution, RefinedSolution, SolveOptions};
-use ocp_core::sqp::{HessianMode, SqpSettings};
-use ocp_core::transcription::mesh::RefineSettings;
-use ocp_core::transcription::{GpmSettings, Mesh};
+use ocp::report;
+use ocp::{Guess, OptionValue, Settings, Solution, Solver};
+use ocp_core::settings::SettingError;
+use ocp_core::solve::{MeshOutcome, OcpSolution, RefinedSolution};
 use ocp_core::OcpModel;
 use std::time::Instant;
 
-/// The solver options of a model file, overridden by `--solver key=value`.
-pub struct Options {
-    pub nodes: usize,
-    /// Mesh intervals; unset: 1, or `ceil(nodes / 8)` with `mesh = hp`.
-    pub segments: Option<usize>,
-    pub sqp: SqpSettings,
-    pub scaling: bool,
-    /// `control_penalty`: the weight of the control penalty (0: none).
-    pub control_penalty: f64,
-    pub qp: String,
-    /// `mesh = hp`: the refinement settings.
-    pub refine: Option<RefineSettings>,
-    /// `output = "file"`: the solution written there after the solve, as
-    /// `solution.json` when the name ends in `.json`, else as the CSV.
-    pub output: Option<String>,
-}
-
-fn num(v: &OptionValue) -> f64 {
-    match v {
-        OptionValue::Number(x) => *x,
-        OptionValue::Text(_) => f64::NAN,
-    }
-}
-
-fn text(v: &OptionValue) -> String {
-    match v {
-        OptionValue::Text(t) => t.clone(),
-        OptionValue::Number(x) => x.to_string(),
-    }
-}
-
+/// The settings of a model file with `--solver key=value` laid on top and
+/// `--nodes` last.
 pub fn options(
     model: &dyn OcpModel,
     overrides: &[String],
     nodes: Option<usize>,
-    quiet: bool,
-) -> Result<Options> {
-    let mut o = Options {
-        nodes: 40,
-        segments: None,
-        sqp: SqpSettings {
-            print: !quiet,
-            ..SqpSettings::default()
-        },
-        scaling: true,
-        control_penalty: 0.0,
-        qp: "ipm".into(),
-        refine: None,
-        output: None,
-    };
-    let mut refine = RefineSettings::default();
-    let mut hp = false;
-    let mut all: Vec<(String, OptionValue)> = model.info().solver_options.clone();
+) -> Result<Settings> {
+    let mut settings = model.info().solver.clone();
     for s in overrides {
         let (k, v) = s
             .split_once('=')
             .with_context(|| format!("--solver takes key=value, found '{s}'"))?;
-        let (k, v) = (k.trim(), v.trim());
-        let value = match v.parse::<f64>() {
-            Ok(x) => OptionValue::Number(x),
-            Err(_) => OptionValue::Text(v.trim_matches('"').to_string()),
-        };
-        match ocp_dsl::resolve::check_option(k, &value) {
-            None if !k.contains('.') => bail!("unknown solver option '{k}' (in --solver)"),
-            Some(Err(msg)) => bail!("--solver: {msg}"),
-            _ => {}
+        let k = k.trim();
+        // dotted keys are reserved for back-end namespaces
+        if k.contains('.') {
+            continue;
         }
-        all.push((k.to_string(), value));
-    }
-    for (k, v) in &all {
-        match k.as_str() {
-            "nodes" => o.nodes = num(v) as usize,
-            "segments" => o.segments = Some(num(v) as usize),
-            "tol" => o.sqp.tol = num(v),
-            "constr_tol" => o.sqp.constr_tol = num(v),
-            "max_iter" => o.sqp.max_iter = num(v) as usize,
-            "time_limit" => o.sqp.time_limit = num(v),
-            "hessian" => {
-                o.sqp.hessian = if text(v) == "bfgs" {
-                    HessianMode::Bfgs
-                } else {
-                    HessianMode::Exact
-                }
-            }
-            "scaling" => o.scaling = text(v) != "none",
-            "control_penalty" => o.control_penalty = num(v),
-            "elastic_penalty" => o.sqp.elastic_penalty = num(v),
-            "second_order" => o.sqp.second_order = text(v) != "none",
-            "qp" => o.qp = text(v),
-            "print_level" => o.sqp.print = !quiet && num(v) > 0.0,
-            "mesh" => hp = text(v) == "hp",
-            "mesh_tol" => refine.tol = num(v),
-            "max_mesh_iter" => refine.max_iter = num(v) as usize,
-            "output" => o.output = Some(text(v)),
-            _ => {}
+        match settings.set(k, &OptionValue::parse(v)) {
+            Ok(()) => {}
+            Err(SettingError::Unknown { .. }) => bail!("unknown solver option '{k}' (in --solver)"),
+            Err(e) => bail!("--solver: {e}"),
         }
-    }
-    if hp {
-        o.refine = Some(refine);
     }
     if let Some(n) = nodes {
         if n < 2 {
             bail!("--nodes must be at least 2");
         }
-        o.nodes = n;
+        settings.nodes = n;
     }
-    Ok(o)
+    Ok(settings)
 }
 
 pub fn run(args: &mut Args) -> Result<i32> {
@@ -137,6 +57,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
         .map(|s| s.parse::<usize>().context("--nodes takes an integer"))
         .transpose()?;
     let quiet = args.flag("--quiet");
+    let verbose = args.flag("--verbose");
     let out_dir = args.value("--out")?;
     let json = args.flag("--json");
     let file = args.next_positional().context("solve needs a model file")?;
@@ -164,23 +85,37 @@ pub fn run(args: &mut Args) -> Result<i32> {
     }
     let t_parse = t_start.elapsed().as_secs_f64();
     let model = &compiled.model;
-    let opts = options(model, &solver_kv, nodes, quiet || json)?;
-    if let Some(path) = &opts.output {
+    let settings = options(model, &solver_kv, nodes)?;
+    if let Some(path) = &settings.output {
         // fail before the solve, not after it
         probe_writable(path)?;
     }
-    let kind = guess_kind.unwrap_or_else(|| default_kind(model).into());
-    let (run, t_seed) = seed_and_solve(model, &opts, &kind, rng, quiet || json)?;
+    let guess = match &guess_kind {
+        Some(word) => Guess::parse(word, rng)?,
+        None => Guess::Auto,
+    };
+    let guess = match (guess.resolved(model), rng) {
+        (Guess::Pso { rng: None }, Some(r)) => Guess::Pso { rng: Some(r) },
+        (g, _) => g,
+    };
+    let log = StderrLog {
+        quiet: quiet || json || settings.print_level == 0,
+        verbose,
+    };
+    let solution = seed_and_solve(model, &settings, &guess, &log, true)?;
+    let run = &solution.run;
     let sol = &run.solution;
+    let kind = solution.guess.name();
+    let t_seed = solution.seed_seconds;
     let total = t_start.elapsed().as_secs_f64();
-    let mut report = ocp_core::verify::verify(model, &sol.trajectory, 100);
-    if let Some(c) = &sol.costates {
-        report.attach_costates(c);
-    }
-    let mut summary = summary_json(model, &run, &kind, t_parse, t_seed, total);
-    summary = add_verification(&summary, &report);
-    let mut notes = scale_notes(model, sol, opts.scaling);
-    if let Some(n) = penalty_hint(model, &run, &opts) {
+    let report = solution
+        .verification
+        .as_ref()
+        .context("the solve's checks between the nodes are missing")?;
+    let mut summary = summary_json(model, run, &kind, t_parse, t_seed, total);
+    summary = add_verification(&summary, report);
+    let mut notes = scale_notes(model, sol, settings.gpm.scaling);
+    if let Some(n) = penalty_hint(model, run, &settings) {
         notes.push(n);
     }
     if sol.sqp.elastic_restart {
@@ -202,18 +137,18 @@ pub fn run(args: &mut Args) -> Result<i32> {
     if let Some(dir) = &out_dir {
         write_outputs(model, sol, &summary, std::path::Path::new(dir))?;
     }
-    if let Some(path) = &opts.output {
+    if let Some(path) = &settings.output {
         write_output_file(model, sol, path)?;
     }
     if json {
         println!("{summary}");
     } else {
-        print_summary(model, &run, &kind, t_parse, t_seed, total);
+        print_summary(model, run, &kind, t_parse, t_seed, total);
         for n in &notes {
             println!("note      {n}");
         }
-        print_verification(model, &report);
-        if let Some(path) = &opts.output {
+        print_verification(model, report);
+        if let Some(path) = &settings.output {
             println!("output    {path}");
         }
         if let Some(dir) = &out_dir {
@@ -226,16 +161,19 @@ pub fn run(args: &mut Args) -> Result<i32> {
 /// A hint when the refinement stopped because a finer mesh's SQP ran out
 /// of iterations or time and the model has controls with no penalty: on
 /// bang-bang and singular arcs the switches then move by about one node
-/// per iteration (an AUV obstacle field's 324-point mesh: 300 iterations),
-/// and a small control penalty lets the refinement settle.
-fn penalty_hint(model: &dyn OcpModel, run: &RefinedSolution, opts: &Options) -> Option<String> {
+/// per iteration, and a small control penalty lets the refinement settle.
+fn penalty_hint(
+    model: &dyn OcpModel,
+    run: &RefinedSolution,
+    settings: &Settings,
+) -> Option<String> {
     use ocp_core::sqp::SqpStatus;
     let last = run.history.last()?;
     let stalled = matches!(last.status, SqpStatus::MaxIterations | SqpStatus::TimeLimit);
     (run.outcome == MeshOutcome::SolveFailed
         && run.history.len() > 1
         && stalled
-        && opts.control_penalty == 0.0
+        && settings.gpm.control_penalty == 0.0
         && !model.info().controls.is_empty())
     .then(|| {
         let size = run.solution.objective.abs();
@@ -247,99 +185,17 @@ fn penalty_hint(model: &dyn OcpModel, run: &RefinedSolution, opts: &Options) -> 
     })
 }
 
-/// The mesh, transcription and SQP settings of the options.
-pub fn solve_options(opts: &Options) -> SolveOptions {
-    SolveOptions {
-        mesh: Mesh::uniform(segments(opts), opts.nodes.div_ceil(segments(opts)).max(1)),
-        gpm: GpmSettings {
-            scaling: opts.scaling,
-            control_penalty: opts.control_penalty,
-        },
-        sqp: opts.sqp.clone(),
-        refine: opts.refine.clone(),
-    }
-}
-
-/// The initial mesh's intervals: `segments`, else one, or with `mesh = hp`
-/// intervals of about 8 points (a single high-degree interval would make
-/// the refinement's first solve dense and slow).
-fn segments(opts: &Options) -> usize {
-    match (opts.segments, &opts.refine) {
-        (Some(k), _) => k.max(1),
-        (None, None) => 1,
-        (None, Some(_)) => opts.nodes.div_ceil(8).max(1),
-    }
-}
-
-/// The guess a model gets when none is named: its `seed` block's, else linear.
-pub fn default_kind(model: &dyn OcpModel) -> &'static str {
-    if model.info().seed.is_some() {
-        "pso"
-    } else {
-        "linear"
-    }
-}
-
-/// Makes the guess `kind` and solves from it (through the mesh refinement
-/// when it is on): the solution and the seconds the guess took.
+/// Makes the guess and solves from it through the facade, reporting to `log`.
 pub fn seed_and_solve(
     model: &dyn OcpModel,
-    opts: &Options,
-    kind: &str,
-    rng: Option<u64>,
-    quiet: bool,
-) -> Result<(RefinedSolution, f64)> {
-    let t_seed = Instant::now();
-    let guess = make_guess(model, kind, rng, quiet, opts.sqp.time_limit)?;
-    let t_seed = t_seed.elapsed().as_secs_f64();
-    let mut backend = qp::backend(&opts.qp).with_context(|| {
-        format!(
-            "QP backend '{}' is not built in (available: {})",
-            opts.qp,
-            qp::backends().join(", ")
-        )
-    })?;
-    let sol = solve_refined(model, &guess, &solve_options(opts), backend.as_mut())?;
-    Ok((sol, t_seed))
-}
-
-/// The initial guess named on the command line.
-/// The initial guess named on the command line; a swarm stops at
-/// `time_limit` seconds with its best path so far.
-pub fn make_guess<'a>(
-    model: &'a dyn OcpModel,
-    kind: &str,
-    rng: Option<u64>,
-    quiet: bool,
-    time_limit: f64,
-) -> Result<InitialGuess<'a>> {
-    Ok(match kind {
-        "linear" => default_guess(model),
-        "spline" => spline_guess(model),
-        "pso" => {
-            let spec = model
-                .info()
-                .seed
-                .as_ref()
-                .context("--guess pso needs a seed pso { } block in the model")?;
-            let mut ps = PsoSettings::from_spec(spec);
-            if let Some(r) = rng {
-                ps.rng = r;
-            }
-            ps.print = !quiet;
-            ps.time_limit = Some(time_limit);
-            let seed = pso_seed(model, &ps)?;
-            if !quiet {
-                eprintln!(
-                    "pso: path length {:.3}, violation {:.2e}, fitness {:.4}",
-                    seed.length, seed.violation, seed.fitness
-                );
-            }
-            seed.guess
-        }
-        path if path.ends_with(".json") => file_guess(model, path)?,
-        other => bail!("unknown guess '{other}': use pso, linear, spline or a solution .json file"),
-    })
+    settings: &Settings,
+    guess: &Guess,
+    log: &StderrLog,
+    verify: bool,
+) -> Result<Solution> {
+    let mut solver = Solver::new(settings.clone()).with_observer(log);
+    solver.verify = verify;
+    Ok(solver.solve(model, guess)?)
 }
 
 /// Whether a file can be written at `path`: a probe file beside it.
@@ -362,7 +218,6 @@ fn probe_writable(path: &str) -> Result<()> {
 /// The `output` option's file: `solution.json`'s content for a `.json`
 /// name, else the solution CSV (400 dense samples), written atomically.
 fn write_output_file(model: &dyn OcpModel, sol: &OcpSolution, path: &str) -> Result<()> {
-    use ocp_core::report;
     let d = report::dense(sol, 400);
     let bytes = if path.ends_with(".json") {
         serde_json::to_string_pretty(&report::solution_json(model, sol, &d))?.into_bytes()
@@ -379,7 +234,6 @@ fn write_outputs(
     summary: &str,
     dir: &std::path::Path,
 ) -> Result<()> {
-    use ocp_core::report;
     let d = report::dense(sol, 400);
     let w = |name: &str, bytes: &[u8]| {
         report::write_atomic(&dir.join(name), bytes)
@@ -398,87 +252,6 @@ fn write_outputs(
     w("states.svg", report::states_svg(model, &d).as_bytes())?;
     w("controls.svg", report::controls_svg(model, &d).as_bytes())?;
     Ok(())
-}
-
-/// A guess from a previous `solution.json`: its dense samples, linearly
-/// interpolated in normalized time, and its static variables.
-fn file_guess<'a>(model: &'a dyn OcpModel, path: &str) -> Result<InitialGuess<'a>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the guess file '{path}'"))?;
-    let j: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("the guess file '{path}' is not valid JSON"))?;
-    let info = model.info();
-    let dense = j.get("dense").with_context(|| {
-        format!("'{path}' has no \"dense\" section (write it with ocp solve --out)")
-    })?;
-    let t: Vec<f64> = serde_json::from_value(dense["t"].clone())
-        .with_context(|| format!("'{path}': dense.t is not a list of numbers"))?;
-    if t.len() < 2
-        || t.windows(2)
-            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
-    {
-        bail!("'{path}': dense.t must increase and have at least two samples");
-    }
-    let column = |section: &str, name: &str| -> Result<Option<Vec<f64>>> {
-        match dense[section].get(name) {
-            None => Ok(None),
-            Some(v) => {
-                let col: Vec<f64> = serde_json::from_value(v.clone()).with_context(|| {
-                    format!("'{path}': dense.{section}.{name} is not a list of numbers")
-                })?;
-                if col.len() != t.len() || col.iter().any(|x| !x.is_finite()) {
-                    bail!(
-                        "'{path}': dense.{section}.{name} must have {} finite values",
-                        t.len()
-                    );
-                }
-                Ok(Some(col))
-            }
-        }
-    };
-    let xs: Vec<Option<Vec<f64>>> = info
-        .states
-        .iter()
-        .map(|v| column("states", &v.name))
-        .collect::<Result<_>>()?;
-    let us: Vec<Option<Vec<f64>>> = info
-        .controls
-        .iter()
-        .map(|v| column("controls", &v.name))
-        .collect::<Result<_>>()?;
-    let base = default_guess(model);
-    let mut statics = base.statics.clone();
-    for (m, v) in info.statics.iter().enumerate() {
-        if let Some(x) = j["statics"].get(&v.name).and_then(|x| x.as_f64()) {
-            statics[m] = x.clamp(v.lower, v.upper);
-        }
-    }
-    let (t0, tf) = (t[0], t[t.len() - 1]);
-    let tt = t.clone();
-    let at = move |col: &[f64], tau: f64| {
-        let s = t0 + tau.clamp(0.0, 1.0) * (tf - t0);
-        let k = tt.partition_point(|&x| x <= s).clamp(1, tt.len() - 1);
-        let w = (s - tt[k - 1]) / (tt[k] - tt[k - 1]);
-        col[k - 1] + w * (col[k] - col[k - 1])
-    };
-    let trajectory = move |tau: f64| {
-        let (mut x, mut u) = (base.trajectory)(tau);
-        for (c, col) in xs.iter().enumerate() {
-            if let Some(col) = col {
-                x[c] = at(col, tau);
-            }
-        }
-        for (c, col) in us.iter().enumerate() {
-            if let Some(col) = col {
-                u[c] = at(col, tau);
-            }
-        }
-        (x, u)
-    };
-    Ok(InitialGuess {
-        statics,
-        trajectory: Box::new(trajectory),
-    })
 }
 
 pub fn add_verification(summary: &str, r: &ocp_core::verify::VerificationReport) -> String {
@@ -755,8 +528,14 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/block_move.ocp");
         let compiled = ocp_dsl::compile_file(&path, &[]).unwrap();
         let model = &compiled.model;
-        let mut opts = options(model, &[], None, true).unwrap();
-        let (mut run, _) = seed_and_solve(model, &opts, "linear", None, true).unwrap();
+        let mut opts = options(model, &[], None).unwrap();
+        let log = StderrLog {
+            quiet: true,
+            verbose: false,
+        };
+        let mut run = seed_and_solve(model, &opts, &Guess::Linear, &log, false)
+            .unwrap()
+            .run;
         assert!(
             penalty_hint(model, &run, &opts).is_none(),
             "one mesh, solved"
@@ -770,9 +549,9 @@ mod tests {
         // J = 12: a weight of 1e-3 of it
         assert!(hint.contains("control_penalty=1e-2"), "{hint}");
         // not with a penalty already set, nor for another failure
-        opts.control_penalty = 0.01;
+        opts.gpm.control_penalty = 0.01;
         assert!(penalty_hint(model, &run, &opts).is_none());
-        opts.control_penalty = 0.0;
+        opts.gpm.control_penalty = 0.0;
         run.history.last_mut().unwrap().status = SqpStatus::LocallyInfeasible;
         assert!(penalty_hint(model, &run, &opts).is_none());
     }

@@ -1,3 +1,5 @@
+use crate::seed::pso::PsoSettings;
+use crate::settings::Settings;
 use serde::{Deserialize, Serialize};
 
 /// Whether the model's objective is minimized or maximized.
@@ -127,37 +129,22 @@ pub struct ProblemInfo {
     pub final_fixed: Vec<Option<f64>>,
     /// The model's own recipe for a generated initial guess, if any.
     pub seed: Option<SeedSpec>,
-    /// Solver options given in the model file, checked against the toolkit's schema.
-    pub solver_options: Vec<(String, OptionValue)>,
+    /// The model file's `solver { }` block, resolved to typed settings
+    /// (the defaults where it is silent).
+    #[serde(default)]
+    pub solver: Settings,
 }
 
-/// A value of a solver option.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum OptionValue {
-    Number(f64),
-    Text(String),
-}
-
-/// A `seed NAME { ... }` block: which seeder, on which states, with which settings.
+/// A `seed pso { ... }` block: the position states the swarm plans in and
+/// its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SeedSpec {
-    /// The seeder, e.g. `pso`.
-    pub kind: String,
     /// Indices of the position states the waypoints live in.
     pub plane: Vec<usize>,
     /// Index of a state set to the direction of travel.
     pub heading: Option<usize>,
-    /// The numeric settings (`speed`, `waypoints`, `particles`, ...).
-    pub settings: Vec<(String, f64)>,
-}
-
-impl SeedSpec {
-    pub fn setting(&self, key: &str) -> Option<f64> {
-        self.settings
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| *v)
-    }
+    /// The swarm's settings (`speed`, `waypoints`, `particles`, ...).
+    pub pso: PsoSettings,
 }
 
 impl ProblemInfo {

@@ -18,8 +18,7 @@ mod model;
 mod pattern;
 
 pub use info::{
-    ConstraintInfo, Dims, OptionValue, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo,
-    VariableInfo,
+    ConstraintInfo, Dims, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
 };
 pub use model::{GuessValues, OcpModel};
 pub use pattern::SparsityPattern;

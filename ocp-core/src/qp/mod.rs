@@ -125,6 +125,11 @@ pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
     }
 }
 
+/// The solver of a settings' `qp` choice, if it is compiled in.
+pub fn solver_for(choice: crate::settings::QpBackend) -> Option<Box<dyn QpSolver>> {
+    backend(choice.name())
+}
+
 /// Names of the backends compiled in.
 pub fn backends() -> Vec<&'static str> {
     let mut v = vec!["ipm", "clarabel"];

@@ -43,8 +43,6 @@ pub struct PsoSettings {
     /// time, where 1e-9 ran every swarm to its 200 iterations; 1e-2 put
     /// half the seeds in worse basins).
     pub stall_tol: f64,
-    /// Print progress to stderr.
-    pub print: bool,
     /// Wall-clock seconds after which every swarm stops with its best path
     /// so far (`None`: no limit). Only a limit that is reached makes the
     /// seed depend on the machine's speed.
@@ -69,7 +67,6 @@ impl Default for PsoSettings {
             swarms: 4,
             stall: 30,
             stall_tol: 1e-3,
-            print: false,
             time_limit: None,
         }
     }
@@ -78,37 +75,27 @@ impl Default for PsoSettings {
 impl PsoSettings {
     /// The settings of a model's `seed pso { }` block.
     pub fn from_spec(spec: &SeedSpec) -> PsoSettings {
-        let mut s = PsoSettings::default();
-        let get = |k: &str| spec.setting(k);
-        if let Some(v) = get("waypoints") {
-            s.waypoints = v as usize;
+        spec.pso.clone()
+    }
+
+    /// Sets a numeric key of `seed pso { }` (the language reference,
+    /// section 1.15); `false` for a key that is not one of them. Values are
+    /// the resolver's to check.
+    pub fn set(&mut self, key: &str, v: f64) -> bool {
+        match key {
+            "waypoints" => self.waypoints = v as usize,
+            "particles" => self.particles = v as usize,
+            "iterations" => self.iterations = v as usize,
+            "rng" => self.rng = v as u64,
+            "inertia_start" => self.inertia_start = v,
+            "inertia_end" => self.inertia_end = v,
+            "c1" => self.c1 = v,
+            "c2" => self.c2 = v,
+            "penalty" => self.penalty = v,
+            "speed" => self.speed = Some(v),
+            _ => return false,
         }
-        if let Some(v) = get("particles") {
-            s.particles = v as usize;
-        }
-        if let Some(v) = get("iterations") {
-            s.iterations = v as usize;
-        }
-        if let Some(v) = get("rng") {
-            s.rng = v as u64;
-        }
-        if let Some(v) = get("inertia_start") {
-            s.inertia_start = v;
-        }
-        if let Some(v) = get("inertia_end") {
-            s.inertia_end = v;
-        }
-        if let Some(v) = get("c1") {
-            s.c1 = v;
-        }
-        if let Some(v) = get("c2") {
-            s.c2 = v;
-        }
-        if let Some(v) = get("penalty") {
-            s.penalty = v;
-        }
-        s.speed = get("speed");
-        s
+        true
     }
 }
 
@@ -282,6 +269,12 @@ pub struct PsoSeed<'a> {
     /// Path-constraint violation of the best path at the fitness samples.
     pub violation: f64,
     pub fitness: f64,
+    /// Swarms run.
+    pub swarms: usize,
+    /// Seconds the swarms took.
+    pub seconds: f64,
+    /// The swarms stopped at `time_limit` with their best paths so far.
+    pub timed_out: bool,
 }
 
 /// The fitness's working storage, one per swarm.
@@ -595,19 +588,8 @@ pub fn pso_seed<'a>(
         .into_iter()
         .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
         .ok_or_else(|| PsoError("the swarm produced no path".into()))?;
-    if settings.print && timed_out.load(std::sync::atomic::Ordering::Relaxed) {
-        eprintln!(
-            "pso: stopped at the time limit ({:.1} s) with the best paths so far",
-            started.elapsed().as_secs_f64()
-        );
-    }
-    if settings.print && started.elapsed().as_secs_f64() > 0.5 {
-        eprintln!(
-            "pso: {swarms} swarms in {:.2} s, best fitness {:.4}",
-            started.elapsed().as_secs_f64(),
-            gfit.0
-        );
-    }
+    let timed_out = timed_out.load(std::sync::atomic::Ordering::Relaxed);
+    let seconds = started.elapsed().as_secs_f64();
     let mut pts = vec![start.clone()];
     for j in 0..w {
         pts.push(gbest[j * dim..(j + 1) * dim].to_vec());
@@ -686,6 +668,9 @@ pub fn pso_seed<'a>(
         length,
         violation: gfit.2,
         fitness: gfit.0,
+        swarms,
+        seconds,
+        timed_out,
     })
 }
 

@@ -39,8 +39,6 @@ pub struct SqpSettings {
     /// feasible. A solve started below 1e4 that then solves 10 elastic QPs
     /// in a row starts again from its initial point with 1e4.
     pub elastic_penalty: f64,
-    /// Print the iteration log (default true).
-    pub print: bool,
     /// Armijo constant of the line search on the l1 merit (default 1e-4).
     pub armijo: f64,
     /// Iterations within 100 x tolerance that count as "acceptable" (default 10).
@@ -69,7 +67,6 @@ impl Default for SqpSettings {
             min_eigenvalue: 1e-8,
             initial_step_bound: 10.0,
             elastic_penalty: 1.0,
-            print: true,
             armijo: 1e-4,
             acceptable_iter: 10,
             second_order: true,

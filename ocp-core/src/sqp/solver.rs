@@ -9,9 +9,9 @@ use super::eqp::{least_squares_multipliers, newton_step, ActiveSet};
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
+use crate::observe::{Event, Observer, Silent, SqpIterate};
 use crate::qp::{QpData, QpSolver};
 use crate::sparse::{norm_inf, Assembler, Csc};
-use std::io::Write;
 use std::time::Instant;
 
 /// The outcome of a solve: the status and the best iterate, never only an error.
@@ -123,51 +123,43 @@ impl Elastic {
     }
 }
 
-struct Log {
-    on: bool,
+/// The solve's clock and where its reports go.
+struct Log<'o> {
+    observer: &'o dyn Observer,
     start: Instant,
 }
 
-impl Log {
+impl Log<'_> {
     fn line(&self, s: &str) {
-        if self.on {
-            let mut e = std::io::stderr().lock();
-            let _ = writeln!(e, "{s}");
-        }
+        self.observer.observe(&Event::SqpNote(s));
     }
 }
 
-fn debug() -> bool {
-    std::env::var_os("OCP_SQP_DEBUG").is_some()
-}
-
-/// Solves the NLP from `x0` with the given QP backend.
+/// Solves the NLP from `x0` with the given QP backend, reporting nothing.
 pub fn solve(
     nlp: &dyn Nlp,
     x0: &[f64],
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
 ) -> SqpResult {
-    solve_from(nlp, x0, None, settings, qp)
+    solve_from(nlp, x0, None, settings, qp, &Silent)
 }
 
 /// [`solve`] from `x0` with the constraint multipliers `lambda0` (of this
 /// NLP, at or near `x0`: a previous solve's, to continue it to tighter
 /// tolerances), or, with `None` or an unusable vector, least-squares
-/// estimates.
+/// estimates. Each iteration and each note goes to `observer`.
 pub fn solve_from(
     nlp: &dyn Nlp,
     x0: &[f64],
     lambda0: Option<&[f64]>,
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
 ) -> SqpResult {
     let start = Instant::now();
-    let log = Log {
-        on: settings.print,
-        start,
-    };
-    let mut r = solve_once(nlp, x0, lambda0, settings, qp);
+    let log = Log { observer, start };
+    let mut r = solve_once(nlp, x0, lambda0, settings, qp, observer);
     let left = settings.time_limit - start.elapsed().as_secs_f64();
     if r.elastic_restart && left <= 0.0 {
         // no time to start again: the first attempt's best point, as what it is
@@ -188,7 +180,7 @@ pub fn solve_from(
             max_iter: settings.max_iter.saturating_sub(r.iterations),
             ..settings.clone()
         };
-        let mut r2 = solve_once(nlp, x0, lambda0, &again, qp);
+        let mut r2 = solve_once(nlp, x0, lambda0, &again, qp, observer);
         r2.iterations += r.iterations;
         r2.qp_iterations += r.qp_iterations;
         r2.elastic_restart = true;
@@ -236,7 +228,7 @@ pub fn solve_from(
             max_iter: iters_left,
             ..settings.clone()
         };
-        let r2 = solve_once(nlp, &x1, Some(&r.lambda), &again, qp);
+        let r2 = solve_once(nlp, &x1, Some(&r.lambda), &again, qp, observer);
         let lower = r2.objective < r.objective - 1e-9 * (1.0 + r.objective.abs());
         let (iterations, qp_iterations) = (
             r.iterations + r2.iterations,
@@ -330,12 +322,10 @@ fn solve_once(
     lambda0: Option<&[f64]>,
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
 ) -> SqpResult {
     let start = Instant::now();
-    let log = Log {
-        on: settings.print,
-        start,
-    };
+    let log = Log { observer, start };
     let (n, m) = (nlp.n(), nlp.m());
     let (xl, xu) = {
         let (a, b) = nlp.variable_bounds();
@@ -458,7 +448,7 @@ fn solve_once(
             return finish(nlp, r, &cl, &cu, &log);
         }};
     }
-    log.line(" iter     objective      inf_pr    inf_du    ||d||     alpha   qp   time(s)");
+    observer.observe(&Event::SqpStart);
     for iter in 0..=settings.max_iter {
         // --- optimality at the current point
         let mut r = g.clone();
@@ -536,14 +526,17 @@ fn solve_once(
         result.primal_infeasibility = pr;
         result.dual_infeasibility = du;
         result.complementarity = comp;
-        log.line(&format!(
-            "{iter:5}  {:>14.8e}  {pr:8.2e}  {du:8.2e}  {:8.2e}  {:7.1e}  {:4}  {:7.3}{flags}",
-            nlp.objective_display(cur.f),
-            last_step.0,
-            last_step.1,
-            result.qp_iterations,
-            log.start.elapsed().as_secs_f64()
-        ));
+        observer.observe(&Event::SqpIteration(&SqpIterate {
+            iteration: iter,
+            objective: nlp.objective_display(cur.f),
+            primal_infeasibility: pr,
+            dual_infeasibility: du,
+            step: last_step.0,
+            alpha: last_step.1,
+            qp_iterations: result.qp_iterations,
+            seconds: log.start.elapsed().as_secs_f64(),
+            flags: flags.clone(),
+        }));
         flags.clear();
         let done = |status: SqpStatus,
                     mut result: SqpResult,
@@ -719,6 +712,7 @@ fn solve_once(
                 if restoring { &mut nu_restore } else { &mut nu },
                 restoring,
                 &mut result.qp_iterations,
+                observer,
             ) {
                 Ok(step) => {
                     found = Some(step);
@@ -966,6 +960,7 @@ fn qp_step(
     nu: &mut f64,
     restoring: bool,
     qp_iterations: &mut usize,
+    observer: &dyn Observer,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
     let (n, m) = (g.len(), lo.len());
     if !restoring {
@@ -979,9 +974,10 @@ fn qp_step(
             ub,
         };
         let s0 = qp.solve(&data);
-        if debug() {
-            eprintln!("  qp: {:?} after {} iterations", s0.status, s0.iterations);
-        }
+        observer.observe(&Event::SqpDebug(&format!(
+            "qp: {:?} after {} iterations",
+            s0.status, s0.iterations
+        )));
         *qp_iterations += s0.iterations;
         if s0.status.usable() && s0.d.iter().all(|v| v.is_finite()) {
             let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
@@ -1016,12 +1012,10 @@ fn qp_step(
             ub: &ube,
         };
         let mut s1 = qp.solve(&data);
-        if debug() {
-            eprintln!(
-                "  elastic qp: {:?} after {} iterations (penalty {:.1e})",
-                s1.status, s1.iterations, *nu
-            );
-        }
+        observer.observe(&Event::SqpDebug(&format!(
+            "elastic qp: {:?} after {} iterations (penalty {:.1e})",
+            s1.status, s1.iterations, *nu
+        )));
         *qp_iterations += s1.iterations;
         if !s1.status.usable() || s1.d.iter().any(|v| !v.is_finite()) {
             return match found {

@@ -4,8 +4,8 @@
 //! written to a temporary name and renamed, so an interrupted run never
 //! leaves half a file.
 
-use crate::problem::{OcpModel, VariableInfo};
-use crate::solve::OcpSolution;
+use ocp_core::problem::{OcpModel, VariableInfo};
+use ocp_core::solve::OcpSolution;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -25,11 +25,15 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
 
 /// The solution sampled densely: times, states, controls.
 pub struct Dense {
+    /// Sample times, equally spaced from t0 to tf.
     pub t: Vec<f64>,
+    /// The states at each sample.
     pub x: Vec<Vec<f64>>,
+    /// The controls at each sample.
     pub u: Vec<Vec<f64>>,
 }
 
+/// The solution at `samples` equally spaced times.
 pub fn dense(sol: &OcpSolution, samples: usize) -> Dense {
     let tr = &sol.trajectory;
     let n = samples.max(2);
@@ -298,6 +302,7 @@ fn panels(
     out
 }
 
+/// The states against time, a panel each.
 pub fn states_svg(model: &dyn OcpModel, d: &Dense) -> String {
     let info = model.info();
     let names: Vec<String> = info
@@ -318,6 +323,7 @@ pub fn states_svg(model: &dyn OcpModel, d: &Dense) -> String {
     )
 }
 
+/// The controls against time with their bounds, a panel each.
 pub fn controls_svg(model: &dyn OcpModel, d: &Dense) -> String {
     let info = model.info();
     let names: Vec<String> = info
@@ -387,7 +393,7 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
     let (vx, vy) = (&info.states[ix], &info.states[iy]);
     let xs: Vec<f64> = d.x.iter().map(|x| x[ix]).collect();
     let ys: Vec<f64> = d.x.iter().map(|x| x[iy]).collect();
-    let finite = |v: &crate::problem::VariableInfo| v.lower.is_finite() && v.upper.is_finite();
+    let finite = |v: &ocp_core::problem::VariableInfo| v.lower.is_finite() && v.upper.is_finite();
     let xr = if finite(vx) {
         (vx.lower, vx.upper)
     } else {

@@ -1,0 +1,180 @@
+//! Where a solve starts: the initial guesses a user can name.
+
+use crate::Error;
+pub use ocp_core::observe::PsoReport;
+use ocp_core::seed::pso::{pso_seed, PsoSettings};
+use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
+use ocp_core::OcpModel;
+use std::path::{Path, PathBuf};
+
+/// An initial guess of a solve.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Guess {
+    /// The model's `seed` block if it has one, else [`Guess::Linear`].
+    #[default]
+    Auto,
+    /// Straight lines between the boundary values (the model's `guess`
+    /// block where it has one).
+    Linear,
+    /// A clamped cubic between the boundary values.
+    Spline,
+    /// The model's `seed pso { }` block, with its `rng` replaced when given.
+    Pso {
+        /// The swarm's random seed in place of the block's `rng`.
+        rng: Option<u64>,
+    },
+    /// A `solution.json` written by an earlier solve (`ocp solve --out`),
+    /// on any mesh.
+    File(PathBuf),
+}
+
+impl Guess {
+    /// The guess a command-line word names: `pso`, `linear`, `spline` or a
+    /// path ending in `.json`.
+    pub fn parse(word: &str, rng: Option<u64>) -> Result<Guess, Error> {
+        Ok(match word {
+            "linear" => Guess::Linear,
+            "spline" => Guess::Spline,
+            "pso" => Guess::Pso { rng },
+            path if path.ends_with(".json") => Guess::File(path.into()),
+            other => return Err(Error::UnknownGuess(other.into())),
+        })
+    }
+
+    /// This guess with `Auto` replaced by what it stands for on `model`.
+    pub fn resolved(&self, model: &dyn OcpModel) -> Guess {
+        match self {
+            Guess::Auto if model.info().seed.is_some() => Guess::Pso { rng: None },
+            Guess::Auto => Guess::Linear,
+            g => g.clone(),
+        }
+    }
+
+    /// The guess's name in summaries: `pso`, `linear`, `spline` or the file.
+    pub fn name(&self) -> String {
+        match self {
+            Guess::Auto => "auto".into(),
+            Guess::Linear => "linear".into(),
+            Guess::Spline => "spline".into(),
+            Guess::Pso { .. } => "pso".into(),
+            Guess::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// Makes `guess` (not `Auto`) for `model`; a swarm stops at `time_limit`
+/// seconds with its best path so far.
+pub(crate) fn make<'a>(
+    model: &'a dyn OcpModel,
+    guess: &Guess,
+    time_limit: f64,
+) -> Result<(InitialGuess<'a>, Option<PsoReport>), Error> {
+    Ok(match guess.resolved(model) {
+        Guess::Linear | Guess::Auto => (default_guess(model), None),
+        Guess::Spline => (spline_guess(model), None),
+        Guess::Pso { rng } => {
+            let spec = model.info().seed.as_ref().ok_or(Error::NoSeedBlock)?;
+            let mut ps = PsoSettings::from_spec(spec);
+            if let Some(r) = rng {
+                ps.rng = r;
+            }
+            ps.time_limit = Some(time_limit);
+            let seed = pso_seed(model, &ps)?;
+            let report = PsoReport {
+                length: seed.length,
+                violation: seed.violation,
+                fitness: seed.fitness,
+                swarms: seed.swarms,
+                seconds: seed.seconds,
+                timed_out: seed.timed_out,
+            };
+            (seed.guess, Some(report))
+        }
+        Guess::File(path) => (file_guess(model, &path)?, None),
+    })
+}
+
+/// A guess from a previous `solution.json`: its dense samples, linearly
+/// interpolated in normalized time, and its static variables.
+fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'a>, Error> {
+    let bad = |message: String| Error::GuessFile {
+        path: path.into(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read it: {e}")))?;
+    let j: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(format!("it is not valid JSON: {e}")))?;
+    let info = model.info();
+    let dense = j
+        .get("dense")
+        .ok_or_else(|| bad("it has no \"dense\" section (write it with ocp solve --out)".into()))?;
+    let t: Vec<f64> = serde_json::from_value(dense["t"].clone())
+        .map_err(|_| bad("dense.t is not a list of numbers".into()))?;
+    if t.len() < 2
+        || t.windows(2)
+            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
+    {
+        return Err(bad(
+            "dense.t must increase and have at least two samples".into()
+        ));
+    }
+    let column = |section: &str, name: &str| -> Result<Option<Vec<f64>>, Error> {
+        match dense[section].get(name) {
+            None => Ok(None),
+            Some(v) => {
+                let col: Vec<f64> = serde_json::from_value(v.clone())
+                    .map_err(|_| bad(format!("dense.{section}.{name} is not a list of numbers")))?;
+                if col.len() != t.len() || col.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(format!(
+                        "dense.{section}.{name} must have {} finite values",
+                        t.len()
+                    )));
+                }
+                Ok(Some(col))
+            }
+        }
+    };
+    let xs: Vec<Option<Vec<f64>>> = info
+        .states
+        .iter()
+        .map(|v| column("states", &v.name))
+        .collect::<Result<_, _>>()?;
+    let us: Vec<Option<Vec<f64>>> = info
+        .controls
+        .iter()
+        .map(|v| column("controls", &v.name))
+        .collect::<Result<_, _>>()?;
+    let base = default_guess(model);
+    let mut statics = base.statics.clone();
+    for (m, v) in info.statics.iter().enumerate() {
+        if let Some(x) = j["statics"].get(&v.name).and_then(|x| x.as_f64()) {
+            statics[m] = x.clamp(v.lower, v.upper);
+        }
+    }
+    let (t0, tf) = (t[0], t[t.len() - 1]);
+    let tt = t.clone();
+    let at = move |col: &[f64], tau: f64| {
+        let s = t0 + tau.clamp(0.0, 1.0) * (tf - t0);
+        let k = tt.partition_point(|&x| x <= s).clamp(1, tt.len() - 1);
+        let w = (s - tt[k - 1]) / (tt[k] - tt[k - 1]);
+        col[k - 1] + w * (col[k] - col[k - 1])
+    };
+    let trajectory = move |tau: f64| {
+        let (mut x, mut u) = (base.trajectory)(tau);
+        for (c, col) in xs.iter().enumerate() {
+            if let Some(col) = col {
+                x[c] = at(col, tau);
+            }
+        }
+        for (c, col) in us.iter().enumerate() {
+            if let Some(col) = col {
+                u[c] = at(col, tau);
+            }
+        }
+        (x, u)
+    };
+    Ok(InitialGuess {
+        statics,
+        trajectory: Box::new(trajectory),
+    })
+}
