@@ -1,0 +1,332 @@
+//! The elastic QP, for steps whose linearized constraints are
+//! inconsistent, and the restart of a solve whose elastic phase ran long.
+
+use super::log::Log;
+use super::result::SqpResult;
+use super::solver::{solve_once, violation};
+use super::workspace::{Stop, Workspace};
+use super::{SqpSettings, SqpStatus};
+use crate::nlp::Nlp;
+use crate::observe::{Event, Observer};
+use crate::qp::{QpData, QpSolver};
+use crate::sparse::{norm_inf, Csc};
+
+/// Elastic QPs in a row (with steps inside the safety box) after which a
+/// solve started with an elastic penalty below [`RESTART_PENALTY`] starts
+/// again from its initial point with that penalty. Among the validation
+/// suite's and the AUV's solves the longest such runs are 18 (orbit
+/// raising, which then takes 55 iterations over its meshes instead of
+/// 260), 7 (the linear hyper-sensitive problem) and at most 4 (the rest);
+/// the planar quadrotor's failing solves had 172-180, a ship's past a
+/// moving disc 114 of its 183 iterations. With 20 the quadrotor took 36-44
+/// iterations, with 10 26-34.
+pub const ELASTIC_STREAK: usize = 10;
+/// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
+pub const RESTART_PENALTY: f64 = 1e4;
+/// The elastic QP: `min q'd + rho (1'v + 1'w)` with `l <= J d + v - w <= u`.
+struct Elastic {
+    p: Csc,
+    a: Csc,
+}
+
+impl Elastic {
+    /// `reg` is a small curvature on the elastic variables: it keeps the
+    /// QP strictly convex, which interior-point and ADMM solvers need here.
+    fn new(p: &Csc, j: &Csc, reg: f64) -> Elastic {
+        let (n, m) = (p.ncols, j.nrows);
+        let mut pc = p.clone();
+        pc.ncols = n + 2 * m;
+        pc.nrows = n + 2 * m;
+        for k in 0..2 * m {
+            pc.rowval.push(n + k);
+            pc.nzval.push(reg);
+            pc.colptr.push(pc.rowval.len());
+        }
+        let mut a = j.clone();
+        a.ncols = n + 2 * m;
+        for sign in [1.0, -1.0] {
+            for i in 0..m {
+                a.rowval.push(i);
+                a.nzval.push(sign);
+                a.colptr.push(a.rowval.len());
+            }
+        }
+        Elastic { p: pc, a }
+    }
+}
+
+/// One QP step: the plain QP, or when it has no usable answer the elastic
+/// QP with the penalty raised until the linearized violation at least
+/// halves. Returns (step, multipliers, elastic) and updates the merit's
+/// penalty `nu` from the multipliers: up at once, down gradually (a penalty
+/// left high after an elastic phase stalls the steps).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn qp_step(
+    qp: &mut dyn QpSolver,
+    p: &Csc,
+    g: &[f64],
+    jac: &Csc,
+    (lo, hi): (&[f64], &[f64]),
+    (lb, ub): (&[f64], &[f64]),
+    theta: f64,
+    (c, cl, cu): (&[f64], &[f64], &[f64]),
+    nu: &mut f64,
+    restoring: bool,
+    qp_iterations: &mut usize,
+    observer: &dyn Observer,
+) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
+    let (n, m) = (g.len(), lo.len());
+    if !restoring {
+        let data = QpData {
+            p,
+            q: g,
+            a: jac,
+            l: lo,
+            u: hi,
+            lb,
+            ub,
+        };
+        let s0 = qp.solve(&data);
+        observer.observe(&Event::SqpDebug(&format!(
+            "qp: {:?} after {} iterations",
+            s0.status, s0.iterations
+        )));
+        *qp_iterations += s0.iterations;
+        if s0.status.usable() && s0.d.iter().all(|v| v.is_finite()) {
+            let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
+            *nu = if want > *nu {
+                want
+            } else {
+                want.max(0.5 * *nu)
+            };
+            return Ok((s0.d, s0.y, false));
+        }
+    }
+    let mut found = None;
+    for _ in 0..5 {
+        // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w
+        let mut el = Elastic::new(p, jac, 1e-8);
+        let nnz_p = p.nnz();
+        el.p.nzval[..nnz_p].iter_mut().for_each(|v| *v /= *nu);
+        let mut q: Vec<f64> = g.iter().map(|v| v / *nu).collect();
+        q.extend(std::iter::repeat_n(1.0, 2 * m));
+        let big = 1e3 * (1.0 + theta);
+        let mut lbe = lb.to_vec();
+        lbe.extend(std::iter::repeat_n(0.0, 2 * m));
+        let mut ube = ub.to_vec();
+        ube.extend(std::iter::repeat_n(big, 2 * m));
+        let data = QpData {
+            p: &el.p,
+            q: &q,
+            a: &el.a,
+            l: lo,
+            u: hi,
+            lb: &lbe,
+            ub: &ube,
+        };
+        let mut s1 = qp.solve(&data);
+        observer.observe(&Event::SqpDebug(&format!(
+            "elastic qp: {:?} after {} iterations (penalty {:.1e})",
+            s1.status, s1.iterations, *nu
+        )));
+        *qp_iterations += s1.iterations;
+        if !s1.status.usable() || s1.d.iter().any(|v| !v.is_finite()) {
+            return match found {
+                Some(f) => Ok(f),
+                None => Err(format!(
+                    "the {} QP (elastic) ended with {:?}",
+                    qp.name(),
+                    s1.status
+                )),
+            };
+        }
+        s1.d.truncate(n);
+        s1.y.iter_mut().for_each(|v| *v *= *nu);
+        let mut jd = vec![0.0; m];
+        jac.mul_add(&s1.d, &mut jd);
+        let clin: Vec<f64> = (0..m).map(|i| c[i] + jd[i]).collect();
+        let (th_lin, _) = violation(&clin, cl, cu);
+        let enough = th_lin <= 0.5 * theta || *nu >= 1e8;
+        found = Some((s1.d, s1.y, true));
+        if enough {
+            break;
+        }
+        *nu = (*nu * 10.0).min(1e8);
+    }
+    found.ok_or_else(|| format!("the {} QP (elastic) found no step", qp.name()))
+}
+
+/// Starts the solve `r` again from its initial point with the elastic
+/// penalty [`RESTART_PENALTY`] when it stopped after [`ELASTIC_STREAK`]
+/// elastic QPs in a row (and time is left), counting both attempts.
+pub(super) fn restart_if_elastic(
+    nlp: &dyn Nlp,
+    x0: &[f64],
+    lambda0: Option<&[f64]>,
+    settings: &SqpSettings,
+    qp: &mut dyn QpSolver,
+    log: &Log,
+    mut r: SqpResult,
+) -> SqpResult {
+    let left = settings.time_limit - log.start.elapsed().as_secs_f64();
+    if r.elastic_restart && left <= 0.0 {
+        // no time to start again: the first attempt's best point, as what it is
+        r.elastic_restart = false;
+        r.status = SqpStatus::TimeLimit;
+        log.line(&format!(
+            "SQP: {ELASTIC_STREAK} elastic QPs in a row and no time left to start again"
+        ));
+    }
+    if r.elastic_restart {
+        log.line(&format!(
+            "SQP: {ELASTIC_STREAK} elastic QPs in a row with the elastic penalty started at {:.0e}: starting again from the initial point with {RESTART_PENALTY:.0e}",
+            settings.elastic_penalty
+        ));
+        let again = SqpSettings {
+            elastic_penalty: RESTART_PENALTY,
+            time_limit: left,
+            max_iter: settings.max_iter.saturating_sub(r.iterations),
+            ..settings.clone()
+        };
+        let mut r2 = solve_once(nlp, x0, lambda0, &again, qp, log.observer);
+        r2.iterations += r.iterations;
+        r2.qp_iterations += r.qp_iterations;
+        r2.elastic_restart = true;
+        r = r2;
+    }
+    r
+}
+
+/// A QP step inside the safety box: (step, multipliers, elastic), the box
+/// it was found in, its bounds on the step, and the last QP failure.
+pub(super) struct BoxedStep {
+    pub found: Option<(Vec<f64>, Vec<f64>, bool)>,
+    pub bound: f64,
+    pub lb: Vec<f64>,
+    pub ub: Vec<f64>,
+    pub message: String,
+}
+
+impl Workspace<'_> {
+    /// The QP step (elastic with the penalty `nu` when its constraints are
+    /// inconsistent) inside the safety box, cut tenfold while the QP has no
+    /// usable answer; `given` (a Newton step already taken) skips the QP.
+    pub fn qp_in_box(
+        &mut self,
+        qp: &mut dyn QpSolver,
+        theta: f64,
+        given: Option<(Vec<f64>, Vec<f64>, bool)>,
+    ) -> BoxedStep {
+        let (n, m) = (self.n, self.m);
+        let lo: Vec<f64> = (0..m).map(|i| self.cl[i] - self.cur.c[i]).collect();
+        let hi: Vec<f64> = (0..m).map(|i| self.cu[i] - self.cur.c[i]).collect();
+        let mut message = String::new();
+        let mut found = given;
+        let mut bound = self.settings.initial_step_bound;
+        // the restoration's elastic QP weighs the objective next to nothing
+        let mut nu_restore = 1e6;
+        let (mut lb, mut ub) = (vec![], vec![]);
+        for _ in 0..if found.is_some() { 0 } else { 6 } {
+            lb = (0..n)
+                .map(|j| (self.xl[j] - self.cur.x[j]).max(-bound))
+                .collect();
+            ub = (0..n)
+                .map(|j| (self.xu[j] - self.cur.x[j]).min(bound))
+                .collect();
+            let nu = if self.restoring {
+                &mut nu_restore
+            } else {
+                &mut self.nu
+            };
+            match qp_step(
+                qp,
+                &self.hess.assembler.matrix,
+                &self.g,
+                &self.jac.matrix,
+                (&lo, &hi),
+                (&lb, &ub),
+                theta,
+                (&self.cur.c, &self.cl, &self.cu),
+                nu,
+                self.restoring,
+                &mut self.result.qp_iterations,
+                self.log.observer,
+            ) {
+                Ok(step) => {
+                    found = Some(step);
+                    break;
+                }
+                Err(msg) => {
+                    message = msg;
+                    bound *= 0.1;
+                }
+            }
+        }
+        BoxedStep {
+            found,
+            bound,
+            lb,
+            ub,
+            message,
+        }
+    }
+
+    /// Counts elastic steps inside the box (a step at the box is a scaling
+    /// matter: a state that must travel far in scaled units reaches the box
+    /// whatever the penalty). After [`ELASTIC_STREAK`] in a row on a small
+    /// initial penalty the early steps traded feasibility for the objective
+    /// and left it where the linearizations stay inconsistent: the solve
+    /// stops with `elastic_restart` set, and `solve_from` starts again.
+    pub fn elastic_streak_stop(&mut self, step: &BoxedStep, iter: usize) -> Result<(), Stop> {
+        if step
+            .found
+            .as_ref()
+            .is_some_and(|f| f.2 && norm_inf(&f.0) < 0.99 * step.bound)
+        {
+            self.elastic_streak += 1;
+        } else {
+            self.elastic_streak = 0;
+        }
+        let s = self.settings;
+        if self.elastic_streak >= ELASTIC_STREAK
+            && s.elastic_penalty < RESTART_PENALTY
+            && iter + ELASTIC_STREAK < s.max_iter
+        {
+            // the steps taken so far count; the result is only a signal
+            // (not reported: `solve_from` says why it starts again)
+            self.result.elastic_restart = true;
+            self.result.iterations = iter + 1;
+            return Err(Box::new(
+                self.best_result(SqpStatus::LocallyInfeasible, None),
+            ));
+        }
+        Ok(())
+    }
+
+    /// After an elastic step that no longer reduces the linearized
+    /// violation with the penalty at its cap, three times in a row: the
+    /// problem is locally infeasible.
+    pub fn infeasible_stop(
+        &mut self,
+        theta: f64,
+        theta_lin: f64,
+        elastic: bool,
+    ) -> Result<(), Stop> {
+        if !elastic {
+            self.infeasible_steps = 0;
+            return Ok(());
+        }
+        self.flags.push('e');
+        if theta > self.settings.constr_tol
+            && theta - theta_lin <= 1e-8 * theta.max(1.0)
+            && self.nu >= 1e8
+        {
+            self.infeasible_steps += 1;
+            if self.infeasible_steps >= 3 {
+                let why = "the linearized constraints are inconsistent and no step reduces their violation";
+                return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why.into())));
+            }
+        }
+        Ok(())
+    }
+}

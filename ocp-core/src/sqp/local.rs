@@ -1,0 +1,128 @@
+//! The local phase: Newton's step with the exact Hessian on the QP's
+//! active set, tried after full steps once the active set has settled, and
+//! first of all after a Newton step that cut the KKT error tenfold (then
+//! no QP is solved that iteration: a QP costs 10-12 factorizations, a
+//! Newton step one).
+
+use super::eqp::{newton_step, ActiveSet};
+use super::kkt::Kkt;
+use super::line_search::{Accepted, Judge};
+use super::solver::dot;
+use super::workspace::Workspace;
+use crate::sparse::norm_inf;
+
+/// Most differences between two consecutive QPs' active sets for the
+/// local phase to be tried.
+const SETTLED_CHANGES: usize = 3;
+/// Rounds of active-set changes in one Newton attempt, and the most
+/// changes in all: beyond them the attempt is given up.
+const NEWTON_ROUNDS: usize = 6;
+const NEWTON_CHANGES: usize = 8;
+
+/// A Newton step the line search took in full: the accepted point, the
+/// step, and the active set it ended with.
+pub(super) type NewtonStep = (Accepted, Vec<f64>, ActiveSet);
+
+impl Workspace<'_> {
+    /// Newton's step on `act` (a few rounds of changes to it), if it fits
+    /// the box `bound` and the line search takes it in full.
+    fn newton_on(
+        &self,
+        judge: &Judge,
+        act: &mut ActiveSet,
+        bound: f64,
+    ) -> Option<(Accepted, Vec<f64>)> {
+        let mut step = None;
+        for _ in 0..NEWTON_ROUNDS {
+            if act.changes > NEWTON_CHANGES {
+                break;
+            }
+            match newton_step(
+                &self.hess_raw.assembler.matrix,
+                &self.g,
+                &self.jac.matrix,
+                &self.cur.c,
+                (&self.cl, &self.cu),
+                &self.cur.x,
+                (&self.xl, &self.xu),
+                act,
+            ) {
+                Ok(s) => {
+                    step = Some(s);
+                    break;
+                }
+                Err(true) => continue,
+                Err(false) => break,
+            }
+        }
+        let (de, le) = step?;
+        if norm_inf(&de) > bound {
+            return None;
+        }
+        let (p, th) = self.trial(&de, 1.0)?;
+        let f_type = judge.accepts(self, th, p.f, 1.0, dot(&self.g, &de))?;
+        Some(((p, le, 1.0, f_type), de))
+    }
+
+    /// After an accepted Newton step, when the KKT error fell tenfold, the
+    /// next Newton step on the active set that step ended with.
+    pub fn newton_first(&mut self, judge: &Judge, k: &Kkt, try_newton: bool) -> Option<NewtonStep> {
+        let err = k.pr.max(k.du).max(k.comp);
+        let converging = err <= 0.1 * self.last_err;
+        self.last_err = err;
+        // the last Newton step's active set serves this iteration only
+        let prev = self.newton_act.take();
+        if !(try_newton && converging && !self.restoring) {
+            return None;
+        }
+        let mut act = prev?;
+        act.changes = 0;
+        act.pinned_rows.iter_mut().for_each(|p| *p = false);
+        act.pinned_vars.iter_mut().for_each(|p| *p = false);
+        let (accepted, de) = self.newton_on(judge, &mut act, self.settings.initial_step_bound)?;
+        Some((accepted, de, act))
+    }
+
+    /// Newton's step on the active set of the QP step `d` (multipliers
+    /// `lam_qp`, `jd = J d`) when that set differs from the last QP's in at
+    /// most [`SETTLED_CHANGES`] places: Newton's step on an active set that
+    /// is still moving is rarely accepted, and an accepted one can be far
+    /// off. Records the QP's active set for the next iteration.
+    #[allow(clippy::too_many_arguments)]
+    pub fn newton_on_qp_set(
+        &mut self,
+        judge: &Judge,
+        (d, lam_qp, jd): (&[f64], &[f64], &[f64]),
+        bound: f64,
+        elastic: bool,
+        try_newton: bool,
+        tiny: bool,
+    ) -> Option<Accepted> {
+        let qp_act = (!elastic && !self.restoring).then(|| {
+            ActiveSet::of_qp(
+                &self.cur.c,
+                jd,
+                (&self.cl, &self.cu),
+                lam_qp,
+                &self.cur.x,
+                d,
+                (&self.xl, &self.xu),
+            )
+        });
+        let settled = match (&qp_act, &self.prev_act) {
+            (Some(a), Some(p)) => a.differences(p) <= SETTLED_CHANGES,
+            _ => false,
+        };
+        let mut accepted = None;
+        if let (true, Some(qa)) = (try_newton && settled && !tiny, &qp_act) {
+            let mut act = qa.clone();
+            if let Some((a, _)) = self.newton_on(judge, &mut act, bound) {
+                self.flags.push('n');
+                accepted = Some(a);
+                self.newton_act = Some(act);
+            }
+        }
+        self.prev_act = qp_act;
+        accepted
+    }
+}
