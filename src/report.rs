@@ -163,28 +163,52 @@ impl Frame {
     fn py(&self, y: f64) -> f64 {
         self.y0 + self.h - (y - self.yr.0) / (self.yr.1 - self.yr.0) * self.h
     }
+    /// Light lines at the ticks, drawn under the data.
+    fn grid(&self, out: &mut String) {
+        for fx in nice_ticks(self.xr.0, self.xr.1).0 {
+            let _ = writeln!(
+                out,
+                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#eee"/>"##,
+                self.px(fx),
+                self.y0,
+                self.y0 + self.h
+            );
+        }
+        for fy in nice_ticks(self.yr.0, self.yr.1).0 {
+            let _ = writeln!(
+                out,
+                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#eee"/>"##,
+                self.x0,
+                self.py(fy),
+                self.x0 + self.w
+            );
+        }
+    }
+    /// The frame, the tick labels and the axis labels.
     fn axes(&self, out: &mut String, xlabel: &str, ylabel: &str) {
         let _ = writeln!(
             out,
             r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#444"/>"##,
             self.x0, self.y0, self.w, self.h
         );
-        for k in 0..=4 {
-            let fx = self.xr.0 + (self.xr.1 - self.xr.0) * k as f64 / 4.0;
-            let fy = self.yr.0 + (self.yr.1 - self.yr.0) * k as f64 / 4.0;
+        let (xt, xstep) = nice_ticks(self.xr.0, self.xr.1);
+        for fx in xt {
             let _ = writeln!(
                 out,
                 r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="middle" fill="#444">{}</text>"##,
                 self.px(fx),
                 self.y0 + self.h + 13.0,
-                tick(fx)
+                tick(fx, xstep)
             );
+        }
+        let (yt, ystep) = nice_ticks(self.yr.0, self.yr.1);
+        for fy in yt {
             let _ = writeln!(
                 out,
                 r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="end" fill="#444">{}</text>"##,
                 self.x0 - 4.0,
                 self.py(fy) + 3.0,
-                tick(fy)
+                tick(fy, ystep)
             );
         }
         let _ = writeln!(
@@ -225,14 +249,53 @@ impl Frame {
     }
 }
 
-fn tick(v: f64) -> String {
-    if v == 0.0 || (v.abs() >= 0.01 && v.abs() < 1e4) {
-        format!("{}", (v * 100.0).round() / 100.0)
-    } else {
-        format!("{v:.1e}")
+/// Round tick values inside `[lo, hi]`: 4 to 10 multiples of a step of
+/// 1, 2 or 5 times a power of ten, and the step.
+fn nice_ticks(lo: f64, hi: f64) -> (Vec<f64>, f64) {
+    if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+        return (vec![], 1.0);
     }
+    let raw = (hi - lo) / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| (hi - lo) / s <= 7.0)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step - 1e-9).ceil() as i64;
+    let last = (hi / step + 1e-9).floor() as i64;
+    let ticks = (first..=last)
+        .map(|k| k as f64 * step)
+        // -0 prints as 0
+        .map(|v| if v.abs() < 1e-12 * step { 0.0 } else { v })
+        .collect();
+    (ticks, step)
 }
 
+/// A tick label with as many decimals as the step needs.
+fn tick(v: f64, step: f64) -> String {
+    let big = v.abs().max(step);
+    if v != 0.0 && !(1e-3..1e5).contains(&big) {
+        return format!("{v:.1e}");
+    }
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// The smallest and largest finite values (or 0 and 1 when there are none).
+fn span(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() || hi - lo < 1e-12 {
+        return range([lo, hi].into_iter());
+    }
+    (lo, hi)
+}
+
+/// The values' range with a margin of 5% on each side.
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
@@ -253,6 +316,7 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// finite bounds as dashed lines.
 fn panels(
     title: &str,
+    time: &str,
     t: &[f64],
     names: &[String],
     series: &[Vec<f64>],
@@ -287,10 +351,11 @@ fn panels(
             y0: 50.0 + r as f64 * (ph + 60.0),
             w: pw,
             h: ph,
-            xr: range(t.iter().copied()),
+            xr: span(t.iter().copied()),
             yr,
         };
-        f.axes(&mut out, "t", name);
+        f.grid(&mut out);
+        f.axes(&mut out, time, name);
         for b in [lo, hi] {
             if b.is_finite() {
                 f.polyline(&mut out, &[f.xr.0, f.xr.1], &[b, b], "#c33", 1.0, "4 3");
@@ -315,7 +380,8 @@ pub fn states_svg(model: &dyn OcpModel, d: &Dense) -> String {
         .collect();
     let bounds: Vec<(f64, f64)> = info.states.iter().map(|v| (v.lower, v.upper)).collect();
     panels(
-        &format!("{}: states", info.name),
+        &format!("{}: states (dashed: bounds)", info.name),
+        &label(&info.time.name, &info.time.unit),
         &d.t,
         &names,
         &series,
@@ -337,6 +403,7 @@ pub fn controls_svg(model: &dyn OcpModel, d: &Dense) -> String {
     let bounds: Vec<(f64, f64)> = info.controls.iter().map(|v| (v.lower, v.upper)).collect();
     panels(
         &format!("{}: controls (dashed: bounds)", info.name),
+        &label(&info.time.name, &info.time.unit),
         &d.t,
         &names,
         &series,
@@ -443,10 +510,11 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
     // heading. Constraints that also depend on time or on other states and
     // controls (a moving obstacle, a third coordinate) are drawn as they are
     // at one instant: where the path's smallest margin is.
+    f.grid(&mut out);
     let dims = info.dims();
     let mut snapshot: Option<(f64, Vec<f64>)> = None;
     if dims.n_path > 0 {
-        let grid = 140;
+        let grid = 120;
         let mut outv = vec![0.0; dims.point_outputs()];
         let point_at = |t: f64, x: &[f64], u: &[f64]| {
             let mut z = x.to_vec();
@@ -481,37 +549,57 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
                 .collect(),
             None => vec![f64::NAN],
         };
-        let (cw, ch) = (w / grid as f64, h / grid as f64);
-        let _ = writeln!(out, r##"<g fill="#e8a0a0" stroke="none">"##);
-        for gi in 0..grid {
-            for gj in 0..grid {
-                let px = xr.0 + (gi as f64 + 0.5) / grid as f64 * (xr.1 - xr.0);
-                let py = yr.0 + (gj as f64 + 0.5) / grid as f64 * (yr.1 - yr.0);
-                z[ix] = px;
-                z[iy] = py;
-                let blocked = headings.iter().all(|&hd| {
-                    if let Some(hi) = heading {
-                        z[hi] = hd;
-                    }
-                    model.point(&z, &mut outv);
-                    info.path.iter().enumerate().any(|(p, c)| {
-                        let g = outv[dims.nx + p];
-                        g < c.lower - 1e-9 || g > c.upper + 1e-9
+        // the field: how far the point is outside the constraints that see
+        // the plane, at the heading that suits it best (> 0: blocked)
+        let rows = plane_rows(model, ix, iy);
+        let n = grid + 1;
+        let mut field = vec![0.0; n * n];
+        for gi in 0..n {
+            for gj in 0..n {
+                z[ix] = xr.0 + gi as f64 / grid as f64 * (xr.1 - xr.0);
+                z[iy] = yr.0 + gj as f64 / grid as f64 * (yr.1 - yr.0);
+                field[gi * n + gj] = headings
+                    .iter()
+                    .map(|&hd| {
+                        if let Some(hi) = heading {
+                            z[hi] = hd;
+                        }
+                        model.point(&z, &mut outv);
+                        rows.iter()
+                            .map(|&p| {
+                                let (g, c) = (outv[dims.nx + p], &info.path[p]);
+                                (c.lower - g).max(g - c.upper)
+                            })
+                            .fold(f64::NEG_INFINITY, f64::max)
                     })
-                });
-                if blocked {
-                    let _ = writeln!(
-                        out,
-                        r##"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}"/>"##,
-                        f.px(px) - cw / 2.0,
-                        f.py(py) - ch / 2.0,
-                        cw + 0.3,
-                        ch + 0.3
-                    );
-                }
+                    .fold(f64::INFINITY, f64::min);
             }
         }
-        let _ = writeln!(out, "</g>");
+        let at = |gi: usize, gj: usize| {
+            (
+                xr.0 + gi as f64 / grid as f64 * (xr.1 - xr.0),
+                yr.0 + gj as f64 / grid as f64 * (yr.1 - yr.0),
+            )
+        };
+        let (fill, outline) = contour(&field, n, 1e-9, at);
+        let pt = |(x, y): (f64, f64)| format!("{:.2},{:.2}", f.px(x), f.py(y));
+        let _ = write!(
+            out,
+            r##"<path fill="#f0c0c0" stroke="#f0c0c0" stroke-width="0.4" d=""##
+        );
+        for poly in &fill {
+            let pts: Vec<String> = poly.iter().map(|&q| pt(q)).collect();
+            let _ = write!(out, "M{}Z", pts.join("L"));
+        }
+        let _ = writeln!(out, r##""/>"##);
+        let _ = write!(
+            out,
+            r##"<path fill="none" stroke="#b04040" stroke-width="1.2" d=""##
+        );
+        for (p, q) in &outline {
+            let _ = write!(out, "M{}L{}", pt(*p), pt(*q));
+        }
+        let _ = writeln!(out, r##""/>"##);
     }
     f.axes(
         &mut out,
@@ -542,8 +630,11 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
             );
         }
     }
-    let caption = match &snapshot {
-        None => "shaded: where a path constraint fails for every heading; dots: collocation nodes; ticks: heading".to_string(),
+    let obstacles = match &snapshot {
+        None if heading.is_some() => {
+            "where the path constraints fail for every heading".to_string()
+        }
+        None => "where the path constraints fail".to_string(),
         Some((t, x)) => {
             let _ = writeln!(
                 out,
@@ -552,17 +643,172 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
                 f.py(x[iy])
             );
             format!(
-                "shaded: path constraints failing at t = {t:.4} (closest approach; they depend on more than {}, {}), ring: the vehicle then",
-                vx.name, vy.name
+                "path constraints failing at t = {t:.4}, the closest approach (ring: the vehicle then)"
             )
         }
     };
-    let _ = writeln!(
-        out,
-        r##"<text x="60" y="{:.0}" font-size="10" fill="#844">{}</text>"##,
-        height - 8.0,
-        esc(&caption)
-    );
+    let y = height - 14.0;
+    let mut items = vec![(
+        r##"<line x1="0" y1="0" x2="16" y2="0" stroke="#1f5fbf" stroke-width="2"/><circle cx="8" cy="0" r="2" fill="#1f5fbf"/>"##,
+        "path, collocation nodes".to_string(),
+    )];
+    if heading.is_some() {
+        items.push((
+            r##"<line x1="4" y1="4" x2="12" y2="-4" stroke="#222" stroke-width="1.2"/>"##,
+            "heading".to_string(),
+        ));
+    }
+    if dims.n_path > 0 {
+        items.push((
+            r##"<rect x="0" y="-5" width="16" height="10" fill="#f0c0c0" stroke="#b04040"/>"##,
+            obstacles,
+        ));
+    }
+    let mut x = 60.0;
+    for (symbol, text) in items {
+        let _ = writeln!(
+            out,
+            r##"<g transform="translate({x:.0},{y:.0})">{symbol}<text x="22" y="4" font-size="10" fill="#333">{}</text></g>"##,
+            esc(&text)
+        );
+        x += 32.0 + 5.6 * text.chars().count() as f64;
+    }
     out.push_str("</svg>\n");
     Some(out)
+}
+
+/// The path-constraint rows that depend on the plane's states `ix`, `iy`
+/// (by the model's Jacobian pattern): only those can be drawn in the plane.
+fn plane_rows(model: &dyn OcpModel, ix: usize, iy: usize) -> Vec<usize> {
+    let nx = model.info().states.len();
+    let np = model.info().path.len();
+    let mut rows: Vec<usize> = model
+        .point_jacobian_pattern()
+        .entries
+        .iter()
+        .filter(|&&(r, c)| (nx..nx + np).contains(&r) && (c == ix || c == iy))
+        .map(|&(r, _)| r - nx)
+        .collect();
+    rows.sort_unstable();
+    rows.dedup();
+    rows
+}
+
+/// Marching squares on a field sampled on an `n x n` grid (`field[i * n +
+/// j]` at `at(i, j)`): the polygons of the region above `level`, one or
+/// two per cell, and the segments of its boundary, both with the crossing
+/// points interpolated linearly along the cells' edges.
+#[allow(clippy::type_complexity)]
+fn contour(
+    field: &[f64],
+    n: usize,
+    level: f64,
+    at: impl Fn(usize, usize) -> (f64, f64),
+) -> (Vec<Vec<(f64, f64)>>, Vec<((f64, f64), (f64, f64))>) {
+    let (mut fill, mut outline) = (Vec::new(), Vec::new());
+    for i in 0..n.saturating_sub(1) {
+        for j in 0..n.saturating_sub(1) {
+            let corners = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let v: Vec<f64> = corners
+                .iter()
+                .map(|&(a, b)| field[a * n + b] - level)
+                .collect();
+            if v.iter().all(|&x| x <= 0.0 || x.is_nan()) {
+                continue;
+            }
+            let (mut poly, mut cross) = (Vec::new(), Vec::new());
+            for k in 0..4 {
+                let (a, b) = (k, (k + 1) % 4);
+                let (pa, pb) = (
+                    at(corners[a].0, corners[a].1),
+                    at(corners[b].0, corners[b].1),
+                );
+                if v[a] > 0.0 {
+                    poly.push(pa);
+                }
+                if (v[a] > 0.0) != (v[b] > 0.0) && v[a].is_finite() && v[b].is_finite() {
+                    let w = v[a] / (v[a] - v[b]);
+                    let q = (pa.0 + w * (pb.0 - pa.0), pa.1 + w * (pb.1 - pa.1));
+                    poly.push(q);
+                    cross.push(q);
+                }
+            }
+            if poly.len() >= 3 {
+                fill.push(poly);
+            }
+            for pair in cross.chunks_exact(2) {
+                outline.push((pair[0], pair[1]));
+            }
+        }
+    }
+    (fill, outline)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_inside_the_range() {
+        // a new user's control plot ran from -0.79 to 16.58 in steps of 4.34
+        let (t, step) = nice_ticks(0.0, 16.58);
+        assert_eq!(step, 5.0);
+        assert_eq!(t, vec![0.0, 5.0, 10.0, 15.0]);
+        let (t, step) = nice_ticks(-0.079, 0.0413);
+        assert_eq!(step, 0.02);
+        assert_eq!(t.first(), Some(&-0.06));
+        assert_eq!(t.last(), Some(&0.04));
+        assert_eq!(tick(0.04, step), "0.04");
+        assert_eq!(tick(-0.06000000000000001, step), "-0.06");
+        let (t, _) = nice_ticks(53.0, 54.2);
+        assert!(
+            t.len() >= 3 && t.iter().all(|v| (53.0..=54.2).contains(v)),
+            "{t:?}"
+        );
+        assert!(nice_ticks(1.0, 1.0).0.is_empty());
+        assert!(nice_ticks(f64::NAN, 1.0).0.is_empty());
+    }
+
+    #[test]
+    fn only_path_constraints_on_the_plane_are_drawn_in_it() {
+        let text = "time t in [0, 1];\nstates { x; y; v; }\ncontrols { u; }\ndynamics { der(x) = v; der(y) = v; der(v) = u; }\npath { disc: (x - 5)^2 + y^2 >= 1; thrust: u^2 <= 2; speed: v <= 3; wall: x + y <= 30; }\nminimize integral(u^2);\n";
+        let c = ocp_dsl::compile_str("rows.ocp", text, &[]).unwrap();
+        assert_eq!(plane_rows(&c.model, 0, 1), vec![0, 3]);
+    }
+
+    #[test]
+    fn marching_squares_outline_a_disc() {
+        // 1 - r^2 on [-2, 2]^2: the boundary is the unit circle
+        let n = 41;
+        let at = |i: usize, j: usize| (-2.0 + 0.1 * i as f64, -2.0 + 0.1 * j as f64);
+        let field: Vec<f64> = (0..n * n)
+            .map(|k| {
+                let (x, y) = at(k / n, k % n);
+                1.0 - x * x - y * y
+            })
+            .collect();
+        let (fill, outline) = contour(&field, n, 0.0, at);
+        assert!(!outline.is_empty());
+        for (p, q) in &outline {
+            for (x, y) in [p, q] {
+                let r = (x * x + y * y).sqrt();
+                assert!((r - 1.0).abs() < 0.01, "r = {r}");
+            }
+        }
+        // the filled area is about pi
+        let area: f64 = fill
+            .iter()
+            .map(|poly| {
+                let k = poly.len();
+                0.5 * (0..k)
+                    .map(|i| {
+                        let (a, b) = (poly[i], poly[(i + 1) % k]);
+                        a.0 * b.1 - b.0 * a.1
+                    })
+                    .sum::<f64>()
+                    .abs()
+            })
+            .sum();
+        assert!((area - std::f64::consts::PI).abs() < 0.02, "area {area}");
+    }
 }

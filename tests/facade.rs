@@ -170,3 +170,27 @@ fn the_facade_solves_a_file_to_the_same_answer_as_the_command_line() {
     assert!((tf - 2.0).abs() < 1e-4, "tf = {tf}");
     assert!(s.verification.is_some());
 }
+
+#[test]
+fn the_plane_plot_shades_only_constraints_on_the_plane() {
+    // a disc to avoid, and a constraint on the controls alone that the
+    // plane plot must not draw (it used to shade the whole plane)
+    let text = "time t in [0, tf];\nvariables { tf in [0.5, 20]; }\nstates { x in [-1, 11]; y in [-3, 3]; }\ncontrols { ux in [-1, 1]; uy in [-1, 1]; }\ndynamics { der(x) = ux; der(y) = uy; }\npath { disc: (x - 5)^2 + y^2 >= 1; speed: ux^2 + uy^2 <= 1.5; }\ninitial { x = 0; y = 0.1; }\nfinal { x = 10; y = 0.1; }\nminimize tf;\n";
+    let model = ocp::compile_str("plane.ocp", text).unwrap();
+    let settings = Settings {
+        nodes: 20,
+        ..Settings::default()
+    };
+    let s = Solver::new(settings).solve(&model, &Guess::Linear).unwrap();
+    let d = ocp::report::dense(s.last(), 50);
+    let svg = ocp::report::trajectory_svg(&model, s.last(), &d).unwrap();
+    let fill = svg
+        .split("<path fill=\"#f0c0c0\"")
+        .nth(1)
+        .and_then(|p| p.split(" d=\"").nth(1))
+        .map(|p| p.split('"').next().unwrap().to_string())
+        .unwrap();
+    // the disc's cells only: a small share of the 120 x 120 cells
+    let cells = fill.matches('M').count();
+    assert!(cells > 20 && cells < 1000, "{cells} shaded cells");
+}
