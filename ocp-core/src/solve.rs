@@ -3,9 +3,9 @@
 
 use crate::nlp::Nlp;
 use crate::observe::{Event, MeshReport, Observer, Silent};
+use crate::problem::InitialGuess;
 use crate::problem::{OcpModel, Sense};
 use crate::qp::QpSolver;
-use crate::seed::InitialGuess;
 use crate::settings::{MeshMode, Settings};
 use crate::sqp::{self, SqpResult, SqpSettings, SqpStatus};
 use crate::transcription::mesh::{RefineSettings, RefineStop};

@@ -1,4 +1,4 @@
-use crate::seed::pso::PsoSettings;
+use super::PsoSettings;
 use crate::settings::Settings;
 use serde::{Deserialize, Serialize};
 

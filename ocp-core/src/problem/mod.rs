@@ -13,12 +13,16 @@
 //! The objective is always minimized; a model that maximizes reports
 //! [`Sense::Maximize`] and returns the negated objective.
 
+mod guess;
 mod info;
 mod model;
 mod pattern;
+mod pso_settings;
 
+pub use guess::{time_span, InitialGuess, TrajectoryFn};
 pub use info::{
     ConstraintInfo, Dims, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
 };
 pub use model::{GuessValues, OcpModel};
 pub use pattern::SparsityPattern;
+pub use pso_settings::PsoSettings;

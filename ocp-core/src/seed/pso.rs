@@ -6,71 +6,9 @@
 
 use super::{default_guess, InitialGuess};
 use crate::problem::{OcpModel, SeedSpec, TimeEnd};
-use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Settings of the swarm, with the defaults of the language reference.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PsoSettings {
-    /// Free interior waypoints (default 4).
-    pub waypoints: usize,
-    /// Swarm size (default 40).
-    pub particles: usize,
-    /// Iterations (default 200).
-    pub iterations: usize,
-    /// Random seed: same seed, same path (default 1).
-    pub rng: u64,
-    /// Inertia, decreasing linearly from `inertia_start` to `inertia_end` (0.9, 0.4).
-    pub inertia_start: f64,
-    pub inertia_end: f64,
-    /// Cognitive and social coefficients (1.5, 1.5).
-    pub c1: f64,
-    pub c2: f64,
-    /// Weight of the path-constraint violation in the fitness (default 1000
-    /// per unit of violation, times the path length scale).
-    pub penalty: f64,
-    /// Nominal speed along the path: the time guess is length / speed.
-    pub speed: Option<f64>,
-    /// Samples along the path for the fitness (default 64).
-    pub samples: usize,
-    /// Independent swarms; the best path of all is taken (default 4).
-    pub swarms: usize,
-    /// A swarm stops after this many iterations without improvement (default 30)...
-    pub stall: usize,
-    /// ...by more than this fraction of its best fitness (default 1e-3:
-    /// the SQP refines the path, the seed only has to find its corridor;
-    /// on the AUV, rng 1-10, the same basins as with 1e-9 in half the
-    /// time, where 1e-9 ran every swarm to its 200 iterations; 1e-2 put
-    /// half the seeds in worse basins).
-    pub stall_tol: f64,
-    /// Wall-clock seconds after which every swarm stops with its best path
-    /// so far (`None`: no limit). Only a limit that is reached makes the
-    /// seed depend on the machine's speed.
-    #[serde(default)]
-    pub time_limit: Option<f64>,
-}
-
-impl Default for PsoSettings {
-    fn default() -> Self {
-        PsoSettings {
-            waypoints: 4,
-            particles: 40,
-            iterations: 200,
-            rng: 1,
-            inertia_start: 0.9,
-            inertia_end: 0.4,
-            c1: 1.5,
-            c2: 1.5,
-            penalty: 1000.0,
-            speed: None,
-            samples: 64,
-            swarms: 4,
-            stall: 30,
-            stall_tol: 1e-3,
-            time_limit: None,
-        }
-    }
-}
+pub use crate::problem::PsoSettings;
 
 impl PsoSettings {
     /// The settings of a model's `seed pso { }` block.

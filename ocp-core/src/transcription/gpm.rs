@@ -25,8 +25,8 @@ use super::layout::{Layout, RowLocation, VarLocation};
 use super::legendre::{differentiation_matrix, lg_nodes_weights};
 use super::mesh::{Mesh, MeshError};
 use crate::nlp::{EvalError, HessianElement, Nlp};
+use crate::problem::InitialGuess;
 use crate::problem::{OcpModel, TimeEnd};
-use crate::seed::InitialGuess;
 use std::cell::RefCell;
 
 /// Options of the transcription.

@@ -1,0 +1,31 @@
+//! An initial guess of a problem's trajectory: what the seeders make and
+//! the transcription starts from.
+
+use super::{OcpModel, TimeEnd};
+
+/// A state-and-control trajectory as a function of normalized time in [0, 1].
+pub type TrajectoryFn<'a> = Box<dyn Fn(f64) -> (Vec<f64>, Vec<f64>) + Send + Sync + 'a>;
+
+/// An initial guess: static variables and the states and controls as
+/// functions of normalized time `tau01` in [0, 1].
+pub struct InitialGuess<'a> {
+    pub statics: Vec<f64>,
+    pub trajectory: TrajectoryFn<'a>,
+}
+
+impl InitialGuess<'_> {
+    /// Start and end time under this guess.
+    pub fn times(&self, model: &dyn OcpModel) -> (f64, f64) {
+        time_span(model, &self.statics)
+    }
+}
+
+/// `(t0, tf)` for given static values.
+pub fn time_span(model: &dyn OcpModel, statics: &[f64]) -> (f64, f64) {
+    let info = model.info();
+    let end = |e: TimeEnd| match e {
+        TimeEnd::Fixed(v) => v,
+        TimeEnd::Static(i) => statics[i],
+    };
+    (end(info.time.start), end(info.time.end))
+}
