@@ -643,7 +643,7 @@ pub fn trajectory_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Opt
                 f.py(x[iy])
             );
             format!(
-                "path constraints failing at t = {t:.4}, the closest approach (ring: the vehicle then)"
+                "path constraints failing at t = {t:.4} (the closest approach; ring: the vehicle then)"
             )
         }
     };

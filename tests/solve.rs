@@ -418,21 +418,44 @@ fn a_moving_obstacle_is_drawn_at_the_closest_approach() {
         let rest = &tag[tag.find(&key).unwrap() + key.len()..];
         rest[..rest.find('"').unwrap()].parse().unwrap()
     };
-    let cells: Vec<(f64, f64)> = svg
-        .lines()
-        .filter(|l| l.starts_with("<rect x="))
-        .map(|l| {
-            (
-                to_x(attr(l, "x") + attr(l, "width") / 2.0),
-                to_y(attr(l, "y") + attr(l, "height") / 2.0),
-            )
+    // the shaded region: the fill path's polygons (marching-squares cells),
+    // its centre the area-weighted mean of theirs
+    let d = svg
+        .split("<path fill=\"#f0c0c0\"")
+        .nth(1)
+        .and_then(|p| p.split(" d=\"").nth(1))
+        .and_then(|p| p.split('"').next())
+        .unwrap_or_else(|| panic!("no shading in {svg}"));
+    let cells: Vec<(f64, f64, f64)> = d
+        .split('M')
+        .filter(|p| !p.is_empty())
+        .map(|poly| {
+            let pts: Vec<(f64, f64)> = poly
+                .trim_end_matches('Z')
+                .split('L')
+                .map(|q| {
+                    let (x, y) = q.split_once(',').unwrap();
+                    (to_x(x.parse().unwrap()), to_y(y.parse().unwrap()))
+                })
+                .collect();
+            let k = pts.len();
+            let (mut a, mut gx, mut gy) = (0.0, 0.0, 0.0);
+            for i in 0..k {
+                let (p, q) = (pts[i], pts[(i + 1) % k]);
+                let c = p.0 * q.1 - q.0 * p.1;
+                a += c / 2.0;
+                gx += (p.0 + q.0) * c / 6.0;
+                gy += (p.1 + q.1) * c / 6.0;
+            }
+            (a, gx, gy)
         })
         .collect();
     assert!(cells.len() > 100, "{} shaded cells", cells.len());
-    let n = cells.len() as f64;
-    let (cx, cy) = cells
-        .iter()
-        .fold((0.0, 0.0), |a, c| (a.0 + c.0 / n, a.1 + c.1 / n));
+    let area: f64 = cells.iter().map(|c| c.0).sum();
+    let (cx, cy) = (
+        cells.iter().map(|c| c.1).sum::<f64>() / area,
+        cells.iter().map(|c| c.2).sum::<f64>() / area,
+    );
     // one grid cell is 0.1 units
     assert!(
         (cx - (10.0 - 0.8 * t)).abs() < 0.1,

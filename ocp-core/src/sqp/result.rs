@@ -31,7 +31,7 @@ pub struct SqpResult {
     /// The most negative eigenvalue of the reduced Hessian when `x` is a
     /// saddle point the solve could not leave: a point beside it along
     /// that direction has a lower merit, and the solve from there did not
-    /// end lower (see [`SqpSettings::second_order`]).
+    /// end lower (see [`SqpSettings::second_order`](super::SqpSettings::second_order)).
     #[serde(default)]
     pub saddle: Option<f64>,
     /// The solve was started again from its initial point with the elastic
