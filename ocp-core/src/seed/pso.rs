@@ -39,8 +39,23 @@ impl PsoSettings {
 
 /// A setup error of the seeder.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("PSO seed: {0}")]
-pub struct PsoError(pub String);
+#[non_exhaustive]
+pub enum PsoError {
+    #[error("PSO seed: the model has no seed block")]
+    NoSeedBlock,
+    #[error("PSO seed: plane needs 2 or 3 states, found {found}")]
+    PlaneDimension { found: usize },
+    #[error("PSO seed: plane state '{state}' must be fixed at both ends")]
+    PlaneEndsFree { state: String },
+    #[error("PSO seed: plane state '{state}' needs finite bounds")]
+    PlaneUnbounded { state: String },
+    #[error("PSO seed: a free time horizon needs 'speed'")]
+    NoSpeed,
+    #[error("PSO seed: a swarm's thread failed")]
+    Thread,
+    #[error("PSO seed: the swarm produced no path")]
+    NoPath,
+}
 
 /// splitmix64: small, fast, deterministic.
 struct Rng(u64);
@@ -232,14 +247,11 @@ pub fn pso_seed<'a>(
     settings: &PsoSettings,
 ) -> Result<PsoSeed<'a>, PsoError> {
     let info = model.info();
-    let spec = info
-        .seed
-        .as_ref()
-        .ok_or_else(|| PsoError("the model has no seed block".into()))?;
+    let spec = info.seed.as_ref().ok_or(PsoError::NoSeedBlock)?;
     let plane = spec.plane.clone();
     let dim = plane.len();
     if !(2..=3).contains(&dim) {
-        return Err(PsoError(format!("plane needs 2 or 3 states, found {dim}")));
+        return Err(PsoError::PlaneDimension { found: dim });
     }
     let mut start = Vec::new();
     let mut end = Vec::new();
@@ -248,16 +260,14 @@ pub fn pso_seed<'a>(
     for &i in &plane {
         let v = &info.states[i];
         let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
-            return Err(PsoError(format!(
-                "plane state '{}' must be fixed at both ends",
-                v.name
-            )));
+            return Err(PsoError::PlaneEndsFree {
+                state: v.name.clone(),
+            });
         };
         if !(v.lower.is_finite() && v.upper.is_finite()) {
-            return Err(PsoError(format!(
-                "plane state '{}' needs finite bounds",
-                v.name
-            )));
+            return Err(PsoError::PlaneUnbounded {
+                state: v.name.clone(),
+            });
         }
         start.push(a);
         end.push(b);
@@ -267,7 +277,7 @@ pub fn pso_seed<'a>(
     let free_time = matches!(info.time.end, TimeEnd::Static(_))
         || matches!(info.time.start, TimeEnd::Static(_));
     if free_time && settings.speed.is_none() {
-        return Err(PsoError("a free time horizon needs 'speed'".into()));
+        return Err(PsoError::NoSpeed);
     }
     let heading = spec.heading;
     // a heading fixed at both ends (2-D plane) sets the path's end directions
@@ -517,7 +527,7 @@ pub fn pso_seed<'a>(
             handles.into_iter().map(|h| h.join().ok()).collect()
         });
         joined
-            .ok_or_else(|| PsoError("a swarm's thread failed".into()))?
+            .ok_or(PsoError::Thread)?
             .into_iter()
             .flatten()
             .collect()
@@ -525,7 +535,7 @@ pub fn pso_seed<'a>(
     let (gbest, gfit) = results
         .into_iter()
         .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
-        .ok_or_else(|| PsoError("the swarm produced no path".into()))?;
+        .ok_or(PsoError::NoPath)?;
     let timed_out = timed_out.load(std::sync::atomic::Ordering::Relaxed);
     let seconds = started.elapsed().as_secs_f64();
     let mut pts = vec![start.clone()];

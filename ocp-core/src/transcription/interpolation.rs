@@ -5,6 +5,16 @@
 use super::gpm::Gpm;
 use super::legendre::{barycentric_weights, interpolate};
 
+/// A trajectory (read from a file) that is not one a transcription can
+/// give: which interval, if one, and what is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{reason}")]
+pub struct TrajectoryError {
+    /// The interval (from 1) the fault is in, or `None` for the whole.
+    pub interval: Option<usize>,
+    pub reason: String,
+}
+
 /// A transcribed solution, in unscaled values, that can be evaluated at any time.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Trajectory {
@@ -80,80 +90,88 @@ impl Trajectory {
     /// [0, 1], each has `-1` then increasing points inside (-1, 1) with a
     /// state row per point and a control row per LG point, the mesh is no
     /// larger than a transcription may be, and every number is finite.
-    /// The message says what is wrong and where.
-    pub fn validate(&self, nx: usize, nu: usize, ns: usize) -> Result<(), String> {
+    /// The error says what is wrong and where.
+    pub fn validate(&self, nx: usize, nu: usize, ns: usize) -> Result<(), TrajectoryError> {
         use super::mesh::{MAX_INTERVAL_POINTS, MAX_TOTAL_POINTS};
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let whole = |reason: String| TrajectoryError {
+            interval: None,
+            reason,
+        };
         if !(self.t0.is_finite() && self.tf.is_finite() && self.t0 < self.tf) {
-            return Err(format!(
+            return Err(whole(format!(
                 "the horizon [{}, {}] is not an increasing pair of numbers",
                 self.t0, self.tf
-            ));
+            )));
         }
         if self.final_state.len() != nx || !finite(&self.final_state) {
-            return Err(format!("final_state must have {nx} finite values"));
+            return Err(whole(format!("final_state must have {nx} finite values")));
         }
         if self.statics.len() != ns || !finite(&self.statics) {
-            return Err(format!("statics must have {ns} finite values"));
+            return Err(whole(format!("statics must have {ns} finite values")));
         }
         if self.intervals.is_empty() {
-            return Err("there are no intervals".into());
+            return Err(whole("there are no intervals".into()));
         }
         let total: usize = self.intervals.iter().map(|iv| iv.controls.len()).sum();
         if total > MAX_TOTAL_POINTS {
-            return Err(format!(
+            return Err(whole(format!(
                 "{total} points in all; a mesh has at most {MAX_TOTAL_POINTS}"
-            ));
+            )));
         }
         let mut prev_end = 0.0;
         for (k, iv) in self.intervals.iter().enumerate() {
             let at = format!("interval {}", k + 1);
+            let here = |reason: String| TrajectoryError {
+                interval: Some(k + 1),
+                reason,
+            };
             if !(iv.start.is_finite() && iv.end.is_finite() && finite(&iv.tau)) {
-                return Err(format!("{at}: its start, end and tau must be finite"));
+                return Err(here(format!("{at}: its start, end and tau must be finite")));
             }
             if (iv.start - prev_end).abs() > 1e-12 || iv.start >= iv.end {
-                return Err(format!(
+                return Err(here(format!(
                     "{at} runs from {} to {}: the intervals must tile [0, 1] in order",
                     iv.start, iv.end
-                ));
+                )));
             }
             prev_end = iv.end;
             let p = iv.controls.len();
             if p == 0 || p > MAX_INTERVAL_POINTS {
-                return Err(format!(
+                return Err(here(format!(
                     "{at} has {p} points; an interval has 1 to {MAX_INTERVAL_POINTS}"
-                ));
+                )));
             }
             if iv.tau.len() != p + 1 || iv.states.len() != p + 1 {
-                return Err(format!(
+                return Err(here(format!(
                     "{at} has {} tau values, {} state rows and {p} control rows: \
                      a state row per tau value, a control row per tau value after the first",
                     iv.tau.len(),
                     iv.states.len(),
-                ));
+                )));
             }
             if iv.tau[0] != -1.0 || !iv.tau.windows(2).all(|w| w[0] < w[1]) || iv.tau[p] >= 1.0 {
-                return Err(format!(
+                return Err(here(format!(
                     "{at}: tau must be -1 then increasing points inside (-1, 1)"
-                ));
+                )));
             }
             if let Some(j) = iv.states.iter().position(|r| r.len() != nx || !finite(r)) {
-                return Err(format!(
+                return Err(here(format!(
                     "{at}, state row {}: {nx} finite values expected",
                     j + 1
-                ));
+                )));
             }
             if let Some(j) = iv.controls.iter().position(|r| r.len() != nu || !finite(r)) {
-                return Err(format!(
+                return Err(here(format!(
                     "{at}, control row {}: {nu} finite values expected",
                     j + 1
-                ));
+                )));
             }
         }
         if (prev_end - 1.0).abs() > 1e-12 {
-            return Err(format!(
+            return Err(whole(format!(
                 "the intervals end at {prev_end}: they must tile [0, 1]"
-            ));
+            )));
         }
         Ok(())
     }

@@ -45,10 +45,31 @@ pub const MAX_INTERVAL_POINTS: usize = 400;
 /// Most LG points in a mesh.
 pub const MAX_TOTAL_POINTS: usize = 100_000;
 
-/// A mesh that does not tile [0, 1] with increasing breaks and >= 1 point each.
+/// A mesh that does not tile [0, 1] with increasing breaks and >= 1 point
+/// each, or that is too large.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("invalid mesh: {0}")]
-pub struct MeshError(pub String);
+#[non_exhaustive]
+pub enum MeshError {
+    #[error("invalid mesh: {breaks} breaks for {intervals} intervals")]
+    Breaks { breaks: usize, intervals: usize },
+    #[error("invalid mesh: breaks must run from 0 to 1")]
+    Ends,
+    #[error("invalid mesh: breaks must increase")]
+    NotIncreasing,
+    #[error("invalid mesh: every interval needs at least one point")]
+    EmptyInterval,
+    #[error(
+        "invalid mesh: an interval may have at most {MAX_INTERVAL_POINTS} points, {points} asked \
+         (its differentiation matrix is dense); spread them over intervals with segments = K"
+    )]
+    IntervalTooLarge { points: usize },
+    #[error(
+        "invalid mesh: a mesh may have at most {MAX_TOTAL_POINTS} points in all, {points} asked"
+    )]
+    TooLarge { points: usize },
+    #[error("invalid mesh: interval {interval} does not start where the previous ends")]
+    Gap { interval: usize },
+}
 
 impl Mesh {
     /// One interval with `points` LG points: the method of the paper.
@@ -80,32 +101,26 @@ impl Mesh {
     /// A mesh from its breaks `0 = b_0 < ... < b_K = 1` and points per interval.
     pub fn try_new(breaks: &[f64], points: &[usize]) -> Result<Mesh, MeshError> {
         if breaks.len() != points.len() + 1 || points.is_empty() {
-            return Err(MeshError(format!(
-                "{} breaks for {} intervals",
-                breaks.len(),
-                points.len()
-            )));
+            return Err(MeshError::Breaks {
+                breaks: breaks.len(),
+                intervals: points.len(),
+            });
         }
         if breaks[0] != 0.0 || breaks[breaks.len() - 1] != 1.0 {
-            return Err(MeshError("breaks must run from 0 to 1".into()));
+            return Err(MeshError::Ends);
         }
         if !breaks.windows(2).all(|w| w[0] < w[1]) {
-            return Err(MeshError("breaks must increase".into()));
+            return Err(MeshError::NotIncreasing);
         }
         if points.contains(&0) {
-            return Err(MeshError("every interval needs at least one point".into()));
+            return Err(MeshError::EmptyInterval);
         }
         if let Some(&p) = points.iter().find(|&&p| p > MAX_INTERVAL_POINTS) {
-            return Err(MeshError(format!(
-                "an interval may have at most {MAX_INTERVAL_POINTS} points, {p} asked \
-                 (its differentiation matrix is dense); spread them over intervals with segments = K"
-            )));
+            return Err(MeshError::IntervalTooLarge { points: p });
         }
         let total: usize = points.iter().sum();
         if total > MAX_TOTAL_POINTS {
-            return Err(MeshError(format!(
-                "a mesh may have at most {MAX_TOTAL_POINTS} points in all, {total} asked"
-            )));
+            return Err(MeshError::TooLarge { points: total });
         }
         Ok(Mesh {
             intervals: points
@@ -127,9 +142,7 @@ impl Mesh {
         let mut breaks = vec![0.0];
         for (i, iv) in self.intervals.iter().enumerate() {
             if (iv.start - breaks[i]).abs() > 1e-15 {
-                return Err(MeshError(format!(
-                    "interval {i} does not start where the previous ends"
-                )));
+                return Err(MeshError::Gap { interval: i });
             }
             breaks.push(iv.end);
         }
@@ -311,11 +324,14 @@ mod tests {
         // (and its dense differentiation matrix far more): now an error
         assert!(Mesh::try_new(&[0.0, 1.0], &[MAX_INTERVAL_POINTS]).is_ok());
         let e = Mesh::try_new(&[0.0, 1.0], &[MAX_INTERVAL_POINTS + 1]).unwrap_err();
-        assert!(e.0.contains("at most 400 points"), "{e}");
+        assert!(e.to_string().contains("at most 400 points"), "{e}");
         let k = MAX_TOTAL_POINTS / 8;
         assert!(Mesh::uniform(k, 8).validate().is_ok());
         let e = Mesh::uniform(k + 1, 8).validate().unwrap_err();
-        assert!(e.0.contains("at most 100000 points in all"), "{e}");
+        assert!(
+            e.to_string().contains("at most 100000 points in all"),
+            "{e}"
+        );
     }
 
     #[test]
