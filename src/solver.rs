@@ -75,7 +75,7 @@ impl<'o> Solver<'o> {
         let verification = self.verify.then(|| {
             let mut v = verify(model, &run.solution.trajectory, 100);
             if let Some(c) = &run.solution.costates {
-                v.attach_costates(c);
+                v.attach_costates_of(c, model, &run.solution.trajectory);
             }
             v
         });

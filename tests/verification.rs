@@ -70,6 +70,17 @@ fn minimum_time_hamiltonian_is_minus_one() {
     let h = &j["verification"]["hamiltonian"];
     assert!((h["mean"].as_f64().unwrap() + 1.0).abs() < 1e-7, "{h}");
     assert!(h["variation"].as_f64().unwrap() < 1e-7, "{h}");
+    // the summary knows to expect -1 (transversality), not 0
+    assert_eq!(h["expected"].as_f64(), Some(-1.0), "{h}");
+}
+
+#[test]
+fn no_hamiltonian_value_is_expected_on_a_fixed_horizon() {
+    // the LQ problem has t in [0, 1]: H is constant, at a value the
+    // problem does not fix
+    let j = solve_json(&["models/lq_scalar.ocp", "--quiet"]);
+    let h = &j["verification"]["hamiltonian"];
+    assert!(h["expected"].is_null(), "{h}");
 }
 
 #[test]

@@ -57,6 +57,11 @@ pub struct HamiltonianCheck {
     pub mean: f64,
     /// `(max H - min H) / max(1, |mean H|)` over the LG points.
     pub variation: f64,
+    /// The constant H should take, where the problem fixes it: with a free
+    /// final (initial) time that appears only in a Mayer objective,
+    /// `H = -dJ/dtf` (`+dJ/dt0`) by transversality; -1 for `minimize tf`.
+    #[serde(default)]
+    pub expected: Option<f64>,
 }
 
 impl VerificationReport {
@@ -66,8 +71,73 @@ impl VerificationReport {
             autonomous: c.autonomous,
             mean: c.hamiltonian_mean(),
             variation: c.hamiltonian_variation(),
+            expected: None,
         });
     }
+
+    /// [`attach_costates`](Self::attach_costates), with the value H should
+    /// take on `model` at the solution `traj` when the problem fixes one.
+    pub fn attach_costates_of(
+        &mut self,
+        c: &crate::transcription::Costates,
+        model: &dyn OcpModel,
+        traj: &Trajectory,
+    ) {
+        self.attach_costates(c);
+        if let Some(h) = &mut self.hamiltonian {
+            h.expected = h
+                .autonomous
+                .then(|| expected_hamiltonian(model, traj))
+                .flatten();
+        }
+    }
+}
+
+/// `-dJ/dtf` (or `+dJ/dt0`) when exactly one end of the horizon is free
+/// and its static variable appears in the objective of a problem with no
+/// integrals and nowhere else (not in the dynamics, the path constraints or
+/// the boundary conditions): then transversality fixes the constant value
+/// of an autonomous problem's Hamiltonian.
+fn expected_hamiltonian(model: &dyn OcpModel, traj: &Trajectory) -> Option<f64> {
+    use crate::problem::TimeEnd;
+    let info = model.info();
+    let d = info.dims();
+    let (m, sign) = match (info.time.start, info.time.end) {
+        (TimeEnd::Fixed(_), TimeEnd::Static(m)) => (m, -1.0),
+        (TimeEnd::Static(m), TimeEnd::Fixed(_)) => (m, 1.0),
+        _ => return None,
+    };
+    if d.n_integral > 0 {
+        return None;
+    }
+    let point_col = d.nx + d.nu + m;
+    if model
+        .point_jacobian_pattern()
+        .entries
+        .iter()
+        .any(|&(_, c)| c == point_col)
+    {
+        return None;
+    }
+    let end_col = 2 * d.nx + m;
+    let jp = model.endpoint_jacobian_pattern();
+    if jp.entries.iter().any(|&(r, c)| r > 0 && c == end_col) {
+        return None;
+    }
+    let first = traj.intervals.first()?.states.first()?;
+    let mut e = first.clone();
+    e.extend_from_slice(&traj.final_state);
+    e.extend_from_slice(&traj.statics);
+    let mut values = vec![0.0; jp.nnz()];
+    model.endpoint_jacobian(&e, &mut values);
+    let dj: f64 = jp
+        .entries
+        .iter()
+        .zip(&values)
+        .filter(|(&(r, c), _)| r == 0 && c == end_col)
+        .map(|(_, v)| v)
+        .sum();
+    dj.is_finite().then_some(sign * dj)
 }
 
 /// What the mesh refinement needs: per interval, the smallest margin on the

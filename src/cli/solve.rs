@@ -318,15 +318,16 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
         r.ode_error.len()
     );
     if let Some(h) = &r.hamiltonian {
-        println!(
-            "  costate  Hamiltonian mean {:+.6e}, variation {:.3e}{}",
-            h.mean,
-            h.variation,
-            if h.autonomous {
-                " (autonomous: should be about 0)"
-            } else {
-                " (time appears explicitly: H need not be constant)"
+        let expect = match (h.autonomous, h.expected) {
+            (true, Some(e)) => {
+                format!(" (autonomous, free end time: constant at {e:+.6e} expected)")
             }
+            (true, None) => " (autonomous: the variation should be about 0)".to_string(),
+            (false, _) => " (time appears explicitly: H need not be constant)".to_string(),
+        };
+        println!(
+            "  costate  Hamiltonian mean {:+.6e}, variation {:.3e}{expect}",
+            h.mean, h.variation
         );
     }
 }

@@ -47,13 +47,14 @@ pub fn run(args: &mut Args) -> Result<i32> {
     if let (Some(h), Some(autonomous)) = (c["hamiltonian"].as_array(), c["autonomous"].as_bool()) {
         let h: Vec<f64> = h.iter().filter_map(|v| v.as_f64()).collect();
         if !h.is_empty() {
-            r.attach_costates(&ocp_core::transcription::Costates {
+            let c = ocp_core::transcription::Costates {
                 t: vec![],
                 lambda: vec![],
                 lambda_final: vec![],
                 hamiltonian: h,
                 autonomous,
-            });
+            };
+            r.attach_costates_of(&c, &compiled.model, &traj);
         }
     }
     if json {
