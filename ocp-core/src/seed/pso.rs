@@ -7,6 +7,8 @@
 use super::{default_guess, InitialGuess};
 use crate::problem::{OcpModel, SeedSpec, TimeEnd};
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 pub use crate::problem::PsoSettings;
 
@@ -241,75 +243,134 @@ struct FitScratch {
 /// Path samples evaluated together by the fitness before it checks its cutoff.
 const FITNESS_CHUNK: usize = 16;
 
-/// Runs the swarm for `model`'s seed block.
-pub fn pso_seed<'a>(
+/// A particle's fitness: (fitness, path length, mean violation).
+type Fitness = (f64, f64, f64);
+
+/// What the swarms search over, set up once from the model and the seed
+/// block: the plane, its box, the fixed ends and the other variables'
+/// default guess at the fitness samples.
+struct Swarm<'a> {
     model: &'a dyn OcpModel,
-    settings: &PsoSettings,
-) -> Result<PsoSeed<'a>, PsoError> {
-    let info = model.info();
-    let spec = info.seed.as_ref().ok_or(PsoError::NoSeedBlock)?;
-    let plane = spec.plane.clone();
-    let dim = plane.len();
-    if !(2..=3).contains(&dim) {
-        return Err(PsoError::PlaneDimension { found: dim });
-    }
-    let mut start = Vec::new();
-    let mut end = Vec::new();
-    let mut lo = Vec::new();
-    let mut hi = Vec::new();
-    for &i in &plane {
-        let v = &info.states[i];
-        let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
-            return Err(PsoError::PlaneEndsFree {
-                state: v.name.clone(),
-            });
-        };
-        if !(v.lower.is_finite() && v.upper.is_finite()) {
-            return Err(PsoError::PlaneUnbounded {
-                state: v.name.clone(),
-            });
+    settings: PsoSettings,
+    /// The model's default guess, for the other states and controls.
+    base: InitialGuess<'a>,
+    plane: Vec<usize>,
+    heading: Option<usize>,
+    start: Vec<f64>,
+    end: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    range: Vec<f64>,
+    /// The largest side of the box, which scales the violation.
+    scale: f64,
+    /// Fixed end directions of a 2-D path with a heading fixed at both ends.
+    end_dirs: Option<(Vec<f64>, Vec<f64>)>,
+    /// Free interior waypoints.
+    w: usize,
+    samples: usize,
+    /// The default guess at the fitness samples.
+    defaults: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The default guess's horizon.
+    t0: f64,
+    tf0: f64,
+}
+
+impl<'a> Swarm<'a> {
+    fn try_new(model: &'a dyn OcpModel, settings: &PsoSettings) -> Result<Self, PsoError> {
+        let info = model.info();
+        let spec = info.seed.as_ref().ok_or(PsoError::NoSeedBlock)?;
+        let plane = spec.plane.clone();
+        let dim = plane.len();
+        if !(2..=3).contains(&dim) {
+            return Err(PsoError::PlaneDimension { found: dim });
         }
-        start.push(a);
-        end.push(b);
-        lo.push(v.lower);
-        hi.push(v.upper);
-    }
-    let free_time = matches!(info.time.end, TimeEnd::Static(_))
-        || matches!(info.time.start, TimeEnd::Static(_));
-    if free_time && settings.speed.is_none() {
-        return Err(PsoError::NoSpeed);
-    }
-    let heading = spec.heading;
-    // a heading fixed at both ends (2-D plane) sets the path's end directions
-    let end_dirs: Option<(Vec<f64>, Vec<f64>)> = match heading {
-        Some(h) if dim == 2 => match (info.initial_fixed[h], info.final_fixed[h]) {
-            (Some(a), Some(b)) => Some((vec![a.cos(), a.sin()], vec![b.cos(), b.sin()])),
+        let (mut start, mut end, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
+        for &i in &plane {
+            let v = &info.states[i];
+            let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
+                return Err(PsoError::PlaneEndsFree {
+                    state: v.name.clone(),
+                });
+            };
+            if !(v.lower.is_finite() && v.upper.is_finite()) {
+                return Err(PsoError::PlaneUnbounded {
+                    state: v.name.clone(),
+                });
+            }
+            start.push(a);
+            end.push(b);
+            lo.push(v.lower);
+            hi.push(v.upper);
+        }
+        let free_time = matches!(info.time.end, TimeEnd::Static(_))
+            || matches!(info.time.start, TimeEnd::Static(_));
+        if free_time && settings.speed.is_none() {
+            return Err(PsoError::NoSpeed);
+        }
+        let heading = spec.heading;
+        // a heading fixed at both ends (2-D plane) sets the path's end directions
+        let end_dirs = match heading {
+            Some(h) if dim == 2 => match (info.initial_fixed[h], info.final_fixed[h]) {
+                (Some(a), Some(b)) => Some((vec![a.cos(), a.sin()], vec![b.cos(), b.sin()])),
+                _ => None,
+            },
             _ => None,
-        },
-        _ => None,
-    };
-    let spline_of = |pts: &[Vec<f64>]| match &end_dirs {
-        Some((a, b)) => PathSpline::clamped(pts, Some((a, b))),
-        None => PathSpline::through(pts),
-    };
-    let w = settings.waypoints.max(1);
-    let nvar = w * dim;
-    let base = default_guess(model);
-    let (t0, tf0) = base.times(model);
-    let d = info.dims();
-    let np = d.n_path;
-    let range: Vec<f64> = (0..dim).map(|k| hi[k] - lo[k]).collect();
-    let scale = range.iter().cloned().fold(0.0, f64::max).max(1e-9);
-    let samples = settings.samples.max(8);
-    // other states and controls at their default guess, sampled once
-    let defaults: Vec<(Vec<f64>, Vec<f64>)> = (0..=samples)
-        .map(|k| (base.trajectory)(k as f64 / samples as f64))
-        .collect();
-    let statics = base.statics.clone();
-    // the horizon the seed sets for a path of this length: a free end moves
-    // to length / speed from the fixed one
-    let horizon = |length: f64| -> (f64, f64) {
-        match (settings.speed, info.time.start, info.time.end) {
+        };
+        let base = default_guess(model);
+        let (t0, tf0) = base.times(model);
+        let range: Vec<f64> = (0..dim).map(|k| hi[k] - lo[k]).collect();
+        let scale = range.iter().cloned().fold(0.0, f64::max).max(1e-9);
+        let samples = settings.samples.max(8);
+        // other states and controls at their default guess, sampled once
+        let defaults = (0..=samples)
+            .map(|k| (base.trajectory)(k as f64 / samples as f64))
+            .collect();
+        Ok(Swarm {
+            model,
+            settings: settings.clone(),
+            base,
+            plane,
+            heading,
+            start,
+            end,
+            lo,
+            hi,
+            range,
+            scale,
+            end_dirs,
+            w: settings.waypoints.max(1),
+            samples,
+            defaults,
+            t0,
+            tf0,
+        })
+    }
+
+    fn dim(&self) -> usize {
+        self.plane.len()
+    }
+
+    /// The path through the start, the waypoints `p` and the end.
+    fn spline_of(&self, p: &[f64]) -> (Vec<Vec<f64>>, PathSpline) {
+        let dim = self.dim();
+        let mut pts = Vec::with_capacity(self.w + 2);
+        pts.push(self.start.clone());
+        for j in 0..self.w {
+            pts.push(p[j * dim..(j + 1) * dim].to_vec());
+        }
+        pts.push(self.end.clone());
+        let spline = match &self.end_dirs {
+            Some((a, b)) => PathSpline::clamped(&pts, Some((a, b))),
+            None => PathSpline::through(&pts),
+        };
+        (pts, spline)
+    }
+
+    /// The horizon the seed sets for a path of this length: a free end
+    /// moves to length / speed from the fixed one.
+    fn horizon(&self, length: f64) -> (f64, f64) {
+        let info = self.model.info();
+        match (self.settings.speed, info.time.start, info.time.end) {
             (Some(v), TimeEnd::Fixed(a), TimeEnd::Static(m)) => {
                 let (lo, hi) = (info.statics[m].lower, info.statics[m].upper);
                 (a, (a + length / v).clamp(lo, hi))
@@ -318,30 +379,27 @@ pub fn pso_seed<'a>(
                 let (lo, hi) = (info.statics[m].lower, info.statics[m].upper);
                 ((b - length / v).clamp(lo, hi), b)
             }
-            _ => (t0, tf0),
+            _ => (self.t0, self.tf0),
         }
-    };
+    }
 
-    // The fitness of a particle, or `None` once it is certain to be no
-    // better than `cutoff`: every violation term is >= 0 and is added in
-    // sample order, so the partial sum after each chunk of samples is a
-    // lower bound of the whole (floating-point addition of nonnegative
-    // terms never decreases). A particle is only compared with its own best,
-    // so cutting it short changes no decision of the swarm; on the AUV most
-    // particles leave after their length or their first chunk.
-    let fitness = |p: &[f64], cutoff: f64, scratch: &mut FitScratch| -> Option<(f64, f64, f64)> {
-        let mut pts = Vec::with_capacity(w + 2);
-        pts.push(start.clone());
-        for j in 0..w {
-            pts.push(p[j * dim..(j + 1) * dim].to_vec());
-        }
-        pts.push(end.clone());
-        let spline = spline_of(&pts);
+    /// The fitness of a particle, or `None` once it is certain to be no
+    /// better than `cutoff`: every violation term is >= 0 and is added in
+    /// sample order, so the partial sum after each chunk of samples is a
+    /// lower bound of the whole (floating-point addition of nonnegative
+    /// terms never decreases). A particle is only compared with its own
+    /// best, so cutting it short changes no decision of the swarm.
+    fn fitness(&self, p: &[f64], cutoff: f64, scratch: &mut FitScratch) -> Option<Fitness> {
+        let (model, settings) = (self.model, &self.settings);
+        let info = model.info();
+        let d = info.dims();
+        let (dim, samples, np) = (self.dim(), self.samples, d.n_path);
+        let (_, spline) = self.spline_of(p);
         let FitScratch { path, zs, out } = scratch;
         spline.sample_into(samples, path);
         let len = &path.len;
         let length = *len.last().unwrap();
-        let bound = |viol: f64| length + settings.penalty * scale * (viol / samples as f64);
+        let bound = |viol: f64| length + settings.penalty * self.scale * (viol / samples as f64);
         // not below the cutoff (NaN included)
         let beaten = |viol: f64| bound(viol).partial_cmp(&cutoff) != Some(std::cmp::Ordering::Less);
         if beaten(0.0) {
@@ -350,7 +408,7 @@ pub fn pso_seed<'a>(
         // the samples' times are those the guess will give them: uniform
         // speed along the path over the horizon the seed sets (a moving
         // obstacle is met where it is then)
-        let (ta, tb) = horizon(length);
+        let (ta, tb) = self.horizon(length);
         let ni = d.point_inputs();
         let nsmp = len.len();
         zs.resize(ni * nsmp, 0.0);
@@ -360,19 +418,19 @@ pub fn pso_seed<'a>(
                 &path.pos[k * dim..(k + 1) * dim],
                 &path.tan[k * dim..(k + 1) * dim],
             );
-            let (x, u) = &defaults[k];
+            let (x, u) = &self.defaults[k];
             let z = &mut zs[k * ni..(k + 1) * ni];
             z[..d.nx].copy_from_slice(x);
-            for (c, &i) in plane.iter().enumerate() {
+            for (c, &i) in self.plane.iter().enumerate() {
                 z[i] = pos[c];
                 // out of the box counts as violation too
-                viol += (lo[c] - pos[c]).max(0.0) + (pos[c] - hi[c]).max(0.0);
+                viol += (self.lo[c] - pos[c]).max(0.0) + (pos[c] - self.hi[c]).max(0.0);
             }
-            if let Some(h) = heading {
+            if let Some(h) = self.heading {
                 z[h] = tan[1].atan2(tan[0]);
             }
             z[d.nx..d.nx + d.nu].copy_from_slice(u);
-            z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&statics);
+            z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&self.base.statics);
             let frac = if length > 0.0 {
                 len[k] / length
             } else {
@@ -384,8 +442,8 @@ pub fn pso_seed<'a>(
             return None;
         }
         // the samples a chunk at a time, each chunk at once: the tape's
-        // dispatch is paid once per instruction and chunk (the seed's CPU
-        // time: see `OcpModel::path_batch`)
+        // dispatch is paid once per instruction and chunk (see
+        // `OcpModel::path_batch`)
         out.resize(np * FITNESS_CHUNK, 0.0);
         for (c0, zc) in zs.chunks((ni * FITNESS_CHUNK).max(1)).enumerate() {
             let npts = zc.len() / ni.max(1);
@@ -409,18 +467,17 @@ pub fn pso_seed<'a>(
             }
         }
         let viol = viol / samples as f64;
-        Some((length + settings.penalty * scale * viol, length, viol))
-    };
+        Some((length + settings.penalty * self.scale * viol, length, viol))
+    }
 
-    // Several independent swarms (one per seed derived from `rng`), run
-    // side by side on the machine's cores; the best path of all wins. One
-    // swarm alone often settles on the first corridor it finds; a handful of
-    // them is far less sensitive to the seed for the same wall time on two cores.
-    let n = settings.particles.max(2);
-    let swarms = settings.swarms.max(1);
-    let started = std::time::Instant::now();
-    let timed_out = std::sync::atomic::AtomicBool::new(false);
-    let run_swarm = |sw: usize| -> (Vec<f64>, (f64, f64, f64)) {
+    /// Swarm `sw` (its random seed derived from `rng`): the best waypoints
+    /// it found and their fitness. It stops at its iteration limit, after
+    /// `stall` iterations without improvement, or at the time limit
+    /// (counted from `started`; `timed_out` is then set).
+    fn run(&self, sw: usize, started: Instant, timed_out: &AtomicBool) -> (Vec<f64>, Fitness) {
+        let settings = &self.settings;
+        let (dim, w, range) = (self.dim(), self.w, &self.range);
+        let (n, nvar) = (settings.particles.max(2), w * dim);
         let seed = settings
             .rng
             .wrapping_add((sw as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
@@ -437,9 +494,9 @@ pub fn pso_seed<'a>(
                     let c = k % dim;
                     if pi == 0 && sw == 0 {
                         let f = (k / dim + 1) as f64 / (w + 1) as f64;
-                        start[c] + f * (end[c] - start[c])
+                        self.start[c] + f * (self.end[c] - self.start[c])
                     } else {
-                        lo[c] + rng.next() * range[c]
+                        self.lo[c] + rng.next() * range[c]
                     }
                 })
                 .collect();
@@ -450,9 +507,12 @@ pub fn pso_seed<'a>(
             vs.push(v);
         }
         let mut pbest = xs.clone();
-        let mut pfit: Vec<(f64, f64, f64)> = xs
+        let mut pfit: Vec<Fitness> = xs
             .iter()
-            .map(|x| fitness(x, f64::INFINITY, &mut scratch).unwrap_or((f64::INFINITY, 0.0, 0.0)))
+            .map(|x| {
+                self.fitness(x, f64::INFINITY, &mut scratch)
+                    .unwrap_or((f64::INFINITY, 0.0, 0.0))
+            })
             .collect();
         let gi = (0..n)
             .min_by(|&a, &b| pfit[a].0.total_cmp(&pfit[b].0))
@@ -467,7 +527,7 @@ pub fn pso_seed<'a>(
                 .time_limit
                 .is_some_and(|l| started.elapsed().as_secs_f64() > l)
             {
-                timed_out.store(true, std::sync::atomic::Ordering::Relaxed);
+                timed_out.store(true, Ordering::Relaxed);
                 break;
             }
             let frac = it as f64 / settings.iterations.max(1) as f64;
@@ -482,9 +542,9 @@ pub fn pso_seed<'a>(
                         + settings.c2 * r2 * (gbest[k] - xs[i][k]);
                     let vmax = 0.2 * range[c];
                     vs[i][k] = v.clamp(-vmax, vmax);
-                    xs[i][k] = (xs[i][k] + vs[i][k]).clamp(lo[c], hi[c]);
+                    xs[i][k] = (xs[i][k] + vs[i][k]).clamp(self.lo[c], self.hi[c]);
                 }
-                let Some(f) = fitness(&xs[i], pfit[i].0, &mut scratch) else {
+                let Some(f) = self.fitness(&xs[i], pfit[i].0, &mut scratch) else {
                     continue;
                 };
                 if f.0 < pfit[i].0 {
@@ -508,115 +568,152 @@ pub fn pso_seed<'a>(
             }
         }
         (gbest, gfit)
-    };
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .clamp(1, swarms);
-    let results: Vec<(Vec<f64>, (f64, f64, f64))> = if threads <= 1 {
-        (0..swarms).map(run_swarm).collect()
-    } else {
+    }
+
+    /// Every swarm, side by side on the machine's cores, in swarm order.
+    /// One swarm alone often settles on the first corridor it finds; a
+    /// handful of them is far less sensitive to the seed for the same wall
+    /// time on two cores.
+    fn run_all(
+        &self,
+        started: Instant,
+        timed_out: &AtomicBool,
+    ) -> Result<Vec<(Vec<f64>, Fitness)>, PsoError> {
+        let swarms = self.settings.swarms.max(1);
+        let threads = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            .clamp(1, swarms);
+        if threads <= 1 {
+            return Ok((0..swarms)
+                .map(|sw| self.run(sw, started, timed_out))
+                .collect());
+        }
         let ids: Vec<usize> = (0..swarms).collect();
         let chunk = swarms.div_ceil(threads);
         // a swarm whose thread failed is an error, not a swarm less
         let joined: Option<Vec<Vec<_>>> = std::thread::scope(|sc| {
             let handles: Vec<_> = ids
                 .chunks(chunk)
-                .map(|c| sc.spawn(|| c.iter().map(|&sw| run_swarm(sw)).collect::<Vec<_>>()))
+                .map(|c| {
+                    sc.spawn(|| {
+                        c.iter()
+                            .map(|&sw| self.run(sw, started, timed_out))
+                            .collect::<Vec<_>>()
+                    })
+                })
                 .collect();
             handles.into_iter().map(|h| h.join().ok()).collect()
         });
-        joined
+        Ok(joined
             .ok_or(PsoError::Thread)?
             .into_iter()
             .flatten()
-            .collect()
-    };
+            .collect())
+    }
+
+    /// The initial guess along the path through the waypoints `best`: the
+    /// plane's states at uniform speed along it, the heading along its
+    /// tangent, the other variables at the default guess, and a free end
+    /// time at length / speed. Also the path's points and length.
+    fn guess(self, best: &[f64]) -> (InitialGuess<'a>, Vec<Vec<f64>>, f64) {
+        let info = self.model.info();
+        let (pts, spline) = self.spline_of(best);
+        let mut path = PathSamples::default();
+        spline.sample_into(512, &mut path);
+        let len = path.len;
+        let length = *len.last().unwrap();
+        let mut statics = self.base.statics.clone();
+        let (ta, tb) = self.horizon(length);
+        match (self.settings.speed, info.time.start, info.time.end) {
+            (Some(_), TimeEnd::Fixed(_), TimeEnd::Static(m)) => statics[m] = tb,
+            (Some(_), TimeEnd::Static(m), TimeEnd::Fixed(_)) => statics[m] = ta,
+            _ => {}
+        }
+        // arc length -> spline parameter, tabulated for the guess
+        let table: Vec<(f64, f64)> = {
+            let n = 512;
+            (0..=n)
+                .map(|k| (len[k], spline.span() * k as f64 / n as f64))
+                .collect()
+        };
+        // the heading along the path, continuous: atan2's branch cut at
+        // +-pi would otherwise make the guess turn a full circle where the
+        // path heads west. It starts on the branch of a fixed initial
+        // heading and follows the path, one value per table entry.
+        let heading = self.heading;
+        let unwrapped: Vec<f64> = match heading {
+            Some(h) => {
+                let mut prev = info.initial_fixed[h];
+                table
+                    .iter()
+                    .map(|&(_, par)| {
+                        let (_, tan) = spline.eval(par);
+                        let v = nearest_branch(tan[1].atan2(tan[0]), prev);
+                        prev = Some(v);
+                        v
+                    })
+                    .collect()
+            }
+            None => Vec::new(),
+        };
+        let states_info = info.states.clone();
+        let (plane, base) = (self.plane, self.base);
+        let trajectory = move |tau: f64| {
+            let (mut x, u) = (base.trajectory)(tau);
+            let target = tau.clamp(0.0, 1.0) * length;
+            let k = table
+                .partition_point(|&(l, _)| l < target)
+                .clamp(1, table.len() - 1);
+            let (l0, u0) = table[k - 1];
+            let (l1, u1) = table[k];
+            let par = if l1 > l0 {
+                u0 + (target - l0) / (l1 - l0) * (u1 - u0)
+            } else {
+                u1
+            };
+            let (p, tan) = spline.eval(par);
+            for (c, &i) in plane.iter().enumerate() {
+                x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
+            }
+            if let Some(h) = heading {
+                // the branch of the table's value next to this point
+                let v = nearest_branch(tan[1].atan2(tan[0]), unwrapped.get(k).copied());
+                x[h] = v.clamp(states_info[h].lower, states_info[h].upper);
+            }
+            (x, u)
+        };
+        let guess = InitialGuess {
+            statics,
+            trajectory: Box::new(trajectory),
+        };
+        (guess, pts, length)
+    }
+}
+
+/// Runs the swarms for `model`'s seed block; the best path of all wins.
+pub fn pso_seed<'a>(
+    model: &'a dyn OcpModel,
+    settings: &PsoSettings,
+) -> Result<PsoSeed<'a>, PsoError> {
+    let swarm = Swarm::try_new(model, settings)?;
+    let started = Instant::now();
+    let timed_out = AtomicBool::new(false);
+    let results = swarm.run_all(started, &timed_out)?;
     let (gbest, gfit) = results
         .into_iter()
         .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
         .ok_or(PsoError::NoPath)?;
-    let timed_out = timed_out.load(std::sync::atomic::Ordering::Relaxed);
+    let timed_out = timed_out.load(Ordering::Relaxed);
     let seconds = started.elapsed().as_secs_f64();
-    let mut pts = vec![start.clone()];
-    for j in 0..w {
-        pts.push(gbest[j * dim..(j + 1) * dim].to_vec());
-    }
-    pts.push(end.clone());
-    let spline = spline_of(&pts);
-    let mut path = PathSamples::default();
-    spline.sample_into(512, &mut path);
-    let len = path.len;
-    let length = *len.last().unwrap();
-    let mut statics = base.statics.clone();
-    let (ta, tb) = horizon(length);
-    match (settings.speed, info.time.start, info.time.end) {
-        (Some(_), TimeEnd::Fixed(_), TimeEnd::Static(m)) => statics[m] = tb,
-        (Some(_), TimeEnd::Static(m), TimeEnd::Fixed(_)) => statics[m] = ta,
-        _ => {}
-    }
-    // arc length -> spline parameter, tabulated for the guess
-    let table: Vec<(f64, f64)> = {
-        let n = 512;
-        (0..=n)
-            .map(|k| (len[k], spline.span() * k as f64 / n as f64))
-            .collect()
-    };
-    // the heading along the path, continuous: atan2's branch cut at +-pi
-    // would otherwise make the guess turn a full circle where the path
-    // heads west (seen: a unicycle from heading 3.0 solved to a loop, tf
-    // 22.6 s for a 10 m trip). It starts on the branch of a fixed initial
-    // heading and follows the path, one value per table entry.
-    let unwrapped: Vec<f64> = match heading {
-        Some(h) => {
-            let mut prev = info.initial_fixed[h];
-            table
-                .iter()
-                .map(|&(_, par)| {
-                    let (_, tan) = spline.eval(par);
-                    let v = nearest_branch(tan[1].atan2(tan[0]), prev);
-                    prev = Some(v);
-                    v
-                })
-                .collect()
-        }
-        None => Vec::new(),
-    };
-    let states_info = info.states.clone();
-    let trajectory = move |tau: f64| {
-        let (mut x, u) = (base.trajectory)(tau);
-        let target = tau.clamp(0.0, 1.0) * length;
-        let k = table
-            .partition_point(|&(l, _)| l < target)
-            .clamp(1, table.len() - 1);
-        let (l0, u0) = table[k - 1];
-        let (l1, u1) = table[k];
-        let par = if l1 > l0 {
-            u0 + (target - l0) / (l1 - l0) * (u1 - u0)
-        } else {
-            u1
-        };
-        let (p, tan) = spline.eval(par);
-        for (c, &i) in plane.iter().enumerate() {
-            x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
-        }
-        if let Some(h) = heading {
-            // the branch of the table's value next to this point
-            let v = nearest_branch(tan[1].atan2(tan[0]), unwrapped.get(k).copied());
-            x[h] = v.clamp(states_info[h].lower, states_info[h].upper);
-        }
-        (x, u)
-    };
+    let (guess, waypoints, length) = swarm.guess(&gbest);
     Ok(PsoSeed {
-        guess: InitialGuess {
-            statics,
-            trajectory: Box::new(trajectory),
-        },
-        waypoints: pts,
+        guess,
+        waypoints,
         length,
         violation: gfit.2,
         fitness: gfit.0,
-        swarms,
+        swarms: settings.swarms.max(1),
         seconds,
         timed_out,
     })
