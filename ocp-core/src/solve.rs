@@ -242,9 +242,8 @@ pub fn solve_refined(
     // 100 x `tol` (the acceptable level), but no looser than `mesh_tol`,
     // the relative ODE error the refinement aims at, since its estimates
     // and the dense check are made on these answers (the constraint
-    // tolerance is unchanged). On the AUV (tol 1e-8, mesh_tol 1e-6) the SQP
-    // spent most of each fine mesh's iterations between 1e-6 and 1e-8, at
-    // 2-4 s an iteration. The mesh whose answer is taken is then solved
+    // tolerance is unchanged): below it a fine mesh's iterations buy
+    // nothing the next mesh keeps. The mesh whose answer is taken is then solved
     // again to `tol` from that answer (and, when it met the tolerances,
     // checked again).
     let step_tol = (100.0 * tight).min(rs.tol).max(tight);
@@ -324,9 +323,8 @@ pub fn solve_refined(
                 }
                 // the answer's mesh again, to the requested tolerances, for
                 // as many iterations as the SQP waits at the acceptable level
-                // (the AUV's 1609-point mesh stays at a dual infeasibility
-                // of 8e-7 to 3e-6 against tol 1e-8: 25 iterations, 41 s, to
-                // end SolvedAcceptable, where it started)
+                // (a fine mesh may stay at that level, and then ends
+                // SolvedAcceptable, where it started)
                 let again_sqp = SqpSettings {
                     tol: tight,
                     max_iter: options.sqp.max_iter.min(options.sqp.acceptable_iter.max(1)),
@@ -337,9 +335,8 @@ pub fn solve_refined(
                     return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
                 }
                 // continued from its point and multipliers, on the same
-                // transcription (a fresh one would scale its rows at this
-                // point, and the moon lander's dual infeasibility then
-                // measured 8e-6 there, against 1e-7 when it was solved)
+                // transcription: a fresh one would scale its rows at this
+                // point, and the point's dual infeasibility would change
                 let r = sqp::solve_from(
                     &gpm,
                     &sol.sqp.x,

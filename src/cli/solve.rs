@@ -334,10 +334,9 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
 
 /// Hints on scaling: a state or control that the transcription leaves
 /// unscaled (`gpm::variable_scale`: no `scale`, and no finite bounds on
-/// both sides to derive one from) but whose values reach beyond 100. The SQP works on the unknowns
-/// as they are; at that size its steps and tolerances fit them poorly (a
-/// vertical ascent in SI units, velocity up to 1600 m/s, stopped at 300
-/// iterations; with bounds on the velocity it took 18).
+/// both sides to derive one from) but whose values reach beyond 100. The
+/// SQP works on the unknowns as they are; at that size its steps and
+/// tolerances fit them poorly.
 pub fn scale_notes(
     model: &dyn OcpModel,
     sol: &ocp_core::solve::OcpSolution,

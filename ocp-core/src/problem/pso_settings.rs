@@ -32,10 +32,8 @@ pub struct PsoSettings {
     /// A swarm stops after this many iterations without improvement (default 30)...
     pub stall: usize,
     /// ...by more than this fraction of its best fitness (default 1e-3:
-    /// the SQP refines the path, the seed only has to find its corridor;
-    /// on the AUV, rng 1-10, the same basins as with 1e-9 in half the
-    /// time, where 1e-9 ran every swarm to its 200 iterations; 1e-2 put
-    /// half the seeds in worse basins).
+    /// the SQP refines the path, the seed only has to find its corridor,
+    /// and a looser fraction lets swarms stop in worse corridors).
     pub stall_tol: f64,
     /// Wall-clock seconds after which every swarm stops with its best path
     /// so far (`None`: no limit). Only a limit that is reached makes the

@@ -365,10 +365,9 @@ impl QpSolver for IpmQp {
 
     fn solve(&mut self, qp: &QpData) -> QpSolution {
         let own = self.solve_own(qp);
-        // its own infeasibility verdict is taken: confirming it cost the
-        // fallback 13-29 iterations (0.1-0.2 s) on each of the first four
-        // QPs from the AUV's clamped cubic, and a wrong verdict costs the SQP
-        // an elastic QP, which has the same answer when the QP is feasible
+        // its own infeasibility verdict is taken: confirming it costs the
+        // fallback a full solve, and a wrong verdict costs the SQP only an
+        // elastic QP, which has the same answer when the QP is feasible
         if own.status.usable() || own.status == QpStatus::Infeasible {
             return own;
         }
@@ -742,9 +741,7 @@ fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> QpSolution 
             } else if best.0 <= 1e3 {
                 QpStatus::Inaccurate
             } else if pres > 1e3 * tol * (1.0 + bn) {
-                // stalled far from feasibility: on the AUV's infeasible
-                // QPs this came after 10-13 iterations with multipliers of
-                // 1e4 (Clarabel then took 13-20 to say Infeasible); on a
+                // stalled far from feasibility, as infeasible QPs do; on a
                 // feasible QP the verdict costs an elastic QP, not the answer
                 QpStatus::Infeasible
             } else {

@@ -13,8 +13,7 @@ use faer::{Mat, Side};
 
 /// Most variables off their bounds for the check: it works on dense
 /// matrices (an SVD of the active Jacobian, an eigendecomposition of the
-/// reduced Hessian): 21 ms at the single-interval AUV (463 variables, 2%
-/// of its solve), 39 ms at its first hp mesh (553).
+/// reduced Hessian), cubic in this size.
 pub const MAX_FREE: usize = 800;
 
 /// A direction of negative curvature at a KKT point.
@@ -67,10 +66,8 @@ pub const NEGATIVE: f64 = 1e-6;
 /// [`MAX_FREE`] free variables, or none). Rows and bounds are active by
 /// their distance alone (1e-6, relative): one just off its side with a
 /// multiplier (an interior-point QP leaves them 1e-6 to 1e-5 away) does not
-/// block a direction here, and the caller's merit test along it decides.
-/// Taking their multipliers as well found fewer escapes on the AUV's PSO
-/// seeds (28 of rng 1-30 at or below 54.3 s instead of 29; the open-field
-/// AUV ended at 55.26 s instead of 53.42 s).
+/// block a direction here, and the caller's merit test along it decides
+/// (taking their multipliers as activity too found fewer escapes).
 pub fn negative_curvature(
     nlp: &dyn Nlp,
     x: &[f64],

@@ -13,13 +13,9 @@ use crate::sparse::{norm_inf, Csc};
 
 /// Elastic QPs in a row (with steps inside the safety box) after which a
 /// solve started with an elastic penalty below [`RESTART_PENALTY`] starts
-/// again from its initial point with that penalty. Among the validation
-/// suite's and the AUV's solves the longest such runs are 18 (orbit
-/// raising, which then takes 55 iterations over its meshes instead of
-/// 260), 7 (the linear hyper-sensitive problem) and at most 4 (the rest);
-/// the planar quadrotor's failing solves had 172-180, a ship's past a
-/// moving disc 114 of its 183 iterations. With 20 the quadrotor took 36-44
-/// iterations, with 10 26-34.
+/// again from its initial point with that penalty: successful solves have
+/// short elastic runs, solves lost to an early trade of feasibility for
+/// the objective have long ones (docs/benchmarks.md has the counts).
 pub const ELASTIC_STREAK: usize = 10;
 /// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
 pub const RESTART_PENALTY: f64 = 1e4;

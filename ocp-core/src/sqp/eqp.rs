@@ -296,11 +296,9 @@ fn wrong_sign(side: i8, v: f64, scale: f64) -> bool {
 /// sparse LU).
 const PIVOTED_MAX_DIM: usize = 1500;
 /// Share of nonzeros above which a KKT system goes to the dense
-/// factorization first: the single-interval AUV's Newton systems (dimension
-/// 650-760) have 7-9%, and the sparse LDL' without pivoting failed on 12 of
-/// their 15 (the residual of its refinement grew tenfold a round), at 8 ms
-/// an attempt before the fallback; the multi-interval ones of the
-/// validation suite have 0.3-4.8%.
+/// factorization first: a single high-degree interval makes Newton systems
+/// this dense, on which the sparse LDL' without pivoting loses its digits;
+/// multi-interval systems are sparser than this.
 const DENSE_SHARE: f64 = 0.05;
 
 /// Solves `[H A'; A -eps I] [d; y] = rhs`, where `h` holds the triplets of
@@ -308,8 +306,8 @@ const DENSE_SHARE: f64 = 0.05;
 /// rows `rows`: by [`solve_ldl`] (sparse, no pivoting), else (up to
 /// [`PIVOTED_MAX_DIM`]) by faer's sparse LU; a system with more than
 /// [`DENSE_SHARE`] nonzeros goes to [`solve_dense`] (Bunch-Kaufman
-/// pivoting) first, and not to the LU. (The dense factorization of the
-/// sparse multi-interval systems cost Goddard 0.2 s more than the LU.)
+/// pivoting) first, and not to the LU (which suits the sparse
+/// multi-interval systems better than a dense factorization).
 /// The tiny `eps` keeps the pivots away from exact zeros without changing
 /// the answer measurably. None when the matrix is singular or the answer
 /// not finite.
@@ -357,9 +355,7 @@ fn solve_kkt(
     // a pivoted factorization of a large system costs seconds (the sparse
     // LU's column ordering fills them badly, the dense one is cubic), and
     // where the LDL' fails on them the system is nearly singular and its
-    // Newton step is rarely accepted: measured over the validation suite
-    // and the AUV, skipping it above this size changed no result and cut
-    // Dubins from 6.2 s to 1.5 s
+    // Newton step is rarely accepted: such systems are skipped
     if dense || !small {
         return None;
     }

@@ -9,8 +9,8 @@ use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Makes a dense symmetric `k x k` matrix (row-major) positive definite:
 /// each eigenvalue below `rel * max(1, |largest|)` is clipped to that
-/// floor. (Replacing it by its absolute value instead was measured to slow
-/// the global phase: it adds curvature the problem does not have.) Returns
+/// floor, rather than replaced by its absolute value, which adds curvature
+/// the problem does not have and slows the global phase. Returns
 /// how many eigenvalues were changed.
 pub fn convexify(h: &mut [f64], k: usize, rel: f64) -> usize {
     if k == 0 {
