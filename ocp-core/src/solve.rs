@@ -238,14 +238,10 @@ pub fn solve_refined(
             outcome: MeshOutcome::Fixed,
         });
     };
-    // Meshes that are steps of the refinement are solved to a looser `tol`:
-    // 100 x `tol` (the acceptable level), but no looser than `mesh_tol`,
-    // the relative ODE error the refinement aims at, since its estimates
-    // and the dense check are made on these answers (the constraint
-    // tolerance is unchanged): below it a fine mesh's iterations buy
-    // nothing the next mesh keeps. The mesh whose answer is taken is then solved
-    // again to `tol` from that answer (and, when it met the tolerances,
-    // checked again).
+    // Steps of the refinement are solved to 100 x `tol`, but no looser than
+    // `mesh_tol`, which the estimates made on them aim at (below it a fine
+    // mesh's iterations buy nothing the next mesh keeps); the answer's mesh
+    // is then solved again to `tol`, and checked again if it had converged.
     let step_tol = (100.0 * tight).min(rs.tol).max(tight);
     let mut opts = options.clone();
     opts.sqp.tol = step_tol;
@@ -321,10 +317,6 @@ pub fn solve_refined(
                 if sol_tol <= tight {
                     return Ok(done(sol, history, outcome));
                 }
-                // the answer's mesh again, to the requested tolerances, for
-                // as many iterations as the SQP waits at the acceptable level
-                // (a fine mesh may stay at that level, and then ends
-                // SolvedAcceptable, where it started)
                 let again_sqp = SqpSettings {
                     tol: tight,
                     max_iter: options.sqp.max_iter.min(options.sqp.acceptable_iter.max(1)),
@@ -334,31 +326,13 @@ pub fn solve_refined(
                 if again_sqp.time_limit <= 0.0 {
                     return Ok(done(answer(sol, sol_tol), history, MeshOutcome::TimeLimit));
                 }
-                // continued from its point and multipliers, on the same
-                // transcription: a fresh one would scale its rows at this
-                // point, and the point's dual infeasibility would change
-                let r = sqp::solve_from(
-                    &gpm,
-                    &sol.sqp.x,
-                    Some(&sol.sqp.lambda),
-                    &again_sqp,
-                    qp,
-                    observer,
-                );
-                let again = solution_of(&gpm, r);
-                if !again.status.is_success() {
+                let number = refinements(&history);
+                let Some(again) =
+                    solve_again(&gpm, &sol, &again_sqp, sol_tol, number, qp, observer)
+                else {
                     // the first answer stands, as what it is against `tol`
-                    observer.observe(&Event::MeshNote(&format!(
-                        "mesh {:>2} again: the solve to tol {:.0e} ended {} after {} iterations ({:.2} s); the answer is the one to {:.0e}",
-                        refinements(&history),
-                        tight,
-                        again.status,
-                        again.iterations,
-                        again.seconds,
-                        sol_tol
-                    )));
                     return Ok(done(answer(sol, sol_tol), history, outcome));
-                }
+                };
                 sol = again;
                 sol_tol = tight;
                 sol_again = true;
@@ -392,6 +366,44 @@ pub fn solve_refined(
             last_good = Some((previous, previous_tol));
         }
     }
+}
+
+/// The answer's mesh solved again from its point and multipliers to the
+/// requested tolerance (`settings.tol`), for as many iterations as the SQP
+/// waits at the acceptable level (a fine mesh may stay at that level, and
+/// then ends SolvedAcceptable, where it started); `None`, said to the
+/// observer, when that solve does not succeed. It runs on the same
+/// transcription: a fresh one would scale its rows at this point, and the
+/// point's dual infeasibility would change.
+fn solve_again(
+    gpm: &Gpm,
+    sol: &OcpSolution,
+    settings: &SqpSettings,
+    sol_tol: f64,
+    number: usize,
+    qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
+) -> Option<OcpSolution> {
+    let r = sqp::solve_from(
+        gpm,
+        &sol.sqp.x,
+        Some(&sol.sqp.lambda),
+        settings,
+        qp,
+        observer,
+    );
+    let again = solution_of(gpm, r);
+    if again.status.is_success() {
+        return Some(again);
+    }
+    observer.observe(&Event::MeshNote(&format!(
+        "mesh {number:>2} again: the solve to tol {:.0e} ended {} after {} iterations ({:.2} s); the answer is the one to {sol_tol:.0e}",
+        settings.tol,
+        again.status,
+        again.iterations,
+        again.seconds,
+    )));
+    None
 }
 
 /// A solution of a refinement step (solved to at most 100 x `tol`) as the
