@@ -1,0 +1,287 @@
+//! The `seed pso { }` block (section 1.15): its keys checked and resolved
+//! into the plane, the heading and the swarm's settings.
+
+use super::*;
+
+/// The settings of `seed pso { }`, with their kinds.
+const SEED_KEYS: &[&str] = &[
+    "plane",
+    "heading",
+    "speed",
+    "waypoints",
+    "particles",
+    "iterations",
+    "rng",
+    "inertia",
+    "c1",
+    "c2",
+    "penalty",
+];
+
+impl<'a> Resolver<'a> {
+    pub(super) fn seed(
+        &mut self,
+        file: &'a ast::File,
+        initial: &[Option<(f64, Span)>],
+        fin: &[Option<(f64, Span)>],
+    ) -> Option<SeedSpec> {
+        let seeds: Vec<&Seed> = file
+            .items
+            .iter()
+            .filter_map(|(i, _)| if let Item::Seed(s) = i { Some(s) } else { None })
+            .collect();
+        if seeds.len() > 1 {
+            self.err("E098", seeds[1].span, "a model has at most one seed block");
+        }
+        let s = *seeds.first()?;
+        if s.kind.name != "pso" {
+            self.err(
+                "E098",
+                s.kind.span,
+                format!("unknown seeder '{}'; version 1 has 'pso'", s.kind.name),
+            );
+            return None;
+        }
+        let mut plane = Vec::new();
+        let mut heading = None;
+        let mut settings: Vec<(String, f64)> = Vec::new();
+        let mut seen = HashSet::new();
+        let mut ok = true;
+        for e in &s.entries {
+            let key = e.key.name.as_str();
+            if !SEED_KEYS.contains(&key) {
+                let mut msg = format!("unknown seed setting '{key}'");
+                if let Some(b) = suggestions(key, SEED_KEYS.iter().copied(), 1).first() {
+                    msg.push_str(&format!("; did you mean '{b}'?"));
+                }
+                self.err("E098", e.key.span, msg)
+                    .helps
+                    .push(format!("settings are: {}", SEED_KEYS.join(", ")));
+                ok = false;
+                continue;
+            }
+            if !seen.insert(key.to_string()) {
+                self.err(
+                    "E098",
+                    e.key.span,
+                    format!("seed setting '{key}' is given twice"),
+                );
+                ok = false;
+                continue;
+            }
+            let state_of = |r: &mut Self, id: &Ident| -> Option<usize> {
+                match r.globals.get(&id.name).copied() {
+                    Some(Decl {
+                        kind: DeclKind::State,
+                        index,
+                        ..
+                    }) => Some(index),
+                    _ => {
+                        r.err("E098", id.span, format!("'{}' is not a state", id.name));
+                        None
+                    }
+                }
+            };
+            match key {
+                "plane" => {
+                    let names: Vec<Ident> = match &e.value {
+                        SeedValue::Names(n) => n.clone(),
+                        SeedValue::Expr(Expr {
+                            kind: ExprKind::Name(n),
+                            ..
+                        }) => vec![n.clone()],
+                        _ => {
+                            self.err(
+                                "E098",
+                                e.value_span,
+                                "plane takes the position states, e.g. (px, py)",
+                            );
+                            ok = false;
+                            continue;
+                        }
+                    };
+                    if !(2..=3).contains(&names.len()) {
+                        self.err(
+                            "E098",
+                            e.value_span,
+                            format!("plane takes 2 or 3 states, found {}", names.len()),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    for n in &names {
+                        match state_of(self, n) {
+                            Some(i) => {
+                                if initial[i].is_none() || fin[i].is_none() {
+                                    self.err(
+                                        "E098",
+                                        n.span,
+                                        format!("the seed's plane state '{}' must be fixed in both initial {{ }} and final {{ }}", n.name),
+                                    );
+                                    ok = false;
+                                }
+                                let v = &self.states[i];
+                                if !(v.lo.is_finite() && v.hi.is_finite()) {
+                                    self.err(
+                                        "E098",
+                                        n.span,
+                                        format!("the seed's plane state '{}' needs finite bounds: the swarm searches inside them", n.name),
+                                    );
+                                    ok = false;
+                                }
+                                plane.push(i);
+                            }
+                            None => ok = false,
+                        }
+                    }
+                }
+                "heading" => match &e.value {
+                    SeedValue::Expr(Expr {
+                        kind: ExprKind::Name(n),
+                        ..
+                    }) => match state_of(self, n) {
+                        Some(i) => heading = Some(i),
+                        None => ok = false,
+                    },
+                    _ => {
+                        self.err("E098", e.value_span, "heading takes the name of a state");
+                        ok = false;
+                    }
+                },
+                "inertia" => {
+                    let exprs: Vec<&Expr> = match &e.value {
+                        SeedValue::Tuple(v) => v.iter().collect(),
+                        SeedValue::Expr(x) => vec![x],
+                        _ => vec![],
+                    };
+                    if exprs.is_empty() || exprs.len() > 2 {
+                        self.err(
+                            "E098",
+                            e.value_span,
+                            "inertia takes a number or (start, end)",
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    let mut vals = Vec::new();
+                    for x in &exprs {
+                        match self.lower_const(x, "the inertia") {
+                            Some((v, _)) if (0.0..=1.5).contains(&v) => vals.push(v),
+                            Some((v, _)) => {
+                                self.err(
+                                    "E098",
+                                    x.span,
+                                    format!("inertia must be in [0, 1.5], found {}", fmt_num(v)),
+                                );
+                                ok = false;
+                            }
+                            None => ok = false,
+                        }
+                    }
+                    if vals.len() == exprs.len() {
+                        settings.push(("inertia_start".into(), vals[0]));
+                        settings.push(("inertia_end".into(), *vals.last().unwrap()));
+                    }
+                }
+                _ => {
+                    let SeedValue::Expr(x) = &e.value else {
+                        self.err("E098", e.value_span, format!("'{key}' takes a number"));
+                        ok = false;
+                        continue;
+                    };
+                    let Some((v, _)) = self.lower_const(x, &format!("seed setting '{key}'")) else {
+                        ok = false;
+                        continue;
+                    };
+                    let (valid, want) = match key {
+                        "speed" | "c1" | "c2" | "penalty" => {
+                            (v > 0.0 && v.is_finite(), "a positive number")
+                        }
+                        "waypoints" => (
+                            v.fract() == 0.0 && (1.0..=50.0).contains(&v),
+                            "an integer from 1 to 50",
+                        ),
+                        "particles" => (
+                            v.fract() == 0.0 && (2.0..=10000.0).contains(&v),
+                            "an integer from 2 to 10000",
+                        ),
+                        "iterations" => (
+                            v.fract() == 0.0 && (1.0..=100000.0).contains(&v),
+                            "an integer from 1 to 100000",
+                        ),
+                        _ => (
+                            v.fract() == 0.0 && (0.0..=4294967295.0).contains(&v),
+                            "a non-negative integer",
+                        ),
+                    };
+                    if !valid {
+                        self.err(
+                            "E098",
+                            x.span,
+                            format!("'{key}' must be {want}, found {}", fmt_num(v)),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    settings.push((key.to_string(), v));
+                }
+            }
+        }
+        if plane.is_empty() && !seen.contains("plane") {
+            self.err(
+                "E098",
+                s.span,
+                "seed pso needs 'plane = (x, y);', the position states of the path",
+            );
+            ok = false;
+        }
+        let free_time =
+            matches!(self.tf, EndVal::Static(_)) || matches!(self.t0, EndVal::Static(_));
+        if free_time && !settings.iter().any(|(k, _)| k == "speed") {
+            self.err(
+                "E098",
+                s.span,
+                "seed pso needs 'speed = ...;' when the time horizon is free (tf = length / speed)",
+            );
+            ok = false;
+        }
+        let mut pso = PsoSettings::default();
+        for (k, v) in &settings {
+            let known = pso.set(k, *v);
+            debug_assert!(known, "seed key {k} checked above");
+        }
+        ok.then_some(SeedSpec {
+            plane,
+            heading,
+            pso,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    const BASE: &str = "time t in [0, tf];\nvariables { tf in [1, 50]; }\nstates { x in [0, 10]; y in [0, 10]; th; }\ncontrols { u in [-1, 1]; }\ndynamics { der(x) = cos(th); der(y) = sin(th); der(th) = u; }\ninitial { x = 0; y = 0; th = 0; }\nfinal { x = 10; y = 10; }\nminimize tf;\n";
+
+    #[test]
+    fn a_seed_block_resolves_to_its_plane_heading_and_settings() {
+        let text = format!(
+            "{BASE}seed pso {{ plane = (x, y); heading = th; speed = 2; waypoints = 3; inertia = (0.8, 0.3); rng = 7; }}\n"
+        );
+        let c = crate::compile_str("seed.ocp", &text, &[]).unwrap();
+        let seed = ocp_core::OcpModel::info(&c.model).seed.clone().unwrap();
+        assert_eq!(seed.plane, vec![0, 1]);
+        assert_eq!(seed.heading, Some(2));
+        let p = &seed.pso;
+        assert_eq!((p.waypoints, p.rng, p.speed), (3, 7, Some(2.0)));
+        assert_eq!((p.inertia_start, p.inertia_end), (0.8, 0.3));
+    }
+
+    #[test]
+    fn an_unknown_seed_key_and_a_free_time_without_speed_are_errors() {
+        let bad = format!("{BASE}seed pso {{ plane = (x, y); particle = 10; }}\n");
+        let e = crate::compile_str("seed.ocp", &bad, &[]).unwrap_err();
+        let codes: Vec<&str> = e.diagnostics().iter().map(|d| d.code).collect();
+        assert!(codes.contains(&"E098"), "{e}");
+        assert!(e.to_string().contains("particle"), "{e}");
+    }
+}
