@@ -97,21 +97,10 @@ impl<'a> Workspace<'a> {
             (a.to_vec(), b.to_vec())
         };
         let result = SqpResult {
-            status: SqpStatus::NumericalError,
             x: x0.to_vec(),
             lambda: vec![0.0; m],
             z: vec![0.0; n],
-            objective: f64::NAN,
-            iterations: 0,
-            qp_iterations: 0,
-            primal_infeasibility: f64::INFINITY,
-            dual_infeasibility: f64::INFINITY,
-            complementarity: 0.0,
-            seconds: 0.0,
-            worst_constraints: vec![],
-            message: None,
-            saddle: None,
-            elastic_restart: false,
+            ..empty_result()
         };
         // a stop before the first iteration, said in the log too
         let early = |mut r: SqpResult, status: SqpStatus, why: String| {
@@ -475,7 +464,8 @@ fn evaluate(nlp: &dyn Nlp, x: Vec<f64>) -> Result<Point, EvalError> {
     Ok(Point { x, f, c })
 }
 
-/// A placeholder left in the workspace once its result is taken.
+/// A result with no point yet: the start of a solve's, and the placeholder
+/// left in the workspace once its result is taken.
 fn empty_result() -> SqpResult {
     SqpResult {
         status: SqpStatus::NumericalError,

@@ -214,9 +214,7 @@ impl<'m> Gpm<'m> {
 
         let (var_scale, xl, xu) = variable_bounds(info, &layout, &mesh, settings);
         let (cl, cu, row_scale) = row_bounds(info, &layout, &mesh, settings);
-        let scale_of = |v: &crate::problem::VariableInfo| -> f64 {
-            variable_scale(v, settings.scaling).unwrap_or(1.0)
-        };
+        let scale_of = |v: &crate::problem::VariableInfo| scaling::scale_of(v, settings);
         let mut elements = Vec::with_capacity(nodes.len() + 1);
         for nd in &nodes {
             let mut idx = Vec::with_capacity(d.nx + d.nu + d.ns);

@@ -111,9 +111,7 @@ pub(super) fn variable_bounds(
     mesh: &Mesh,
     settings: &GpmSettings,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let scale_of = |v: &crate::problem::VariableInfo| -> f64 {
-        variable_scale(v, settings.scaling).unwrap_or(1.0)
-    };
+    let scale_of = |v: &crate::problem::VariableInfo| scale_of(v, settings);
     let n = layout.n;
     let mut var_scale = vec![1.0; n];
     let mut xl = vec![f64::NEG_INFINITY; n];
@@ -175,9 +173,7 @@ pub(super) fn row_bounds(
     mesh: &Mesh,
     settings: &GpmSettings,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let scale_of = |v: &crate::problem::VariableInfo| -> f64 {
-        variable_scale(v, settings.scaling).unwrap_or(1.0)
-    };
+    let scale_of = |v: &crate::problem::VariableInfo| scale_of(v, settings);
     let m = layout.m;
     let mut cl = vec![0.0; m];
     let mut cu = vec![0.0; m];
@@ -203,4 +199,9 @@ pub(super) fn row_bounds(
         }
     }
     (cl, cu, row_scale)
+}
+
+/// The scale the transcription divides a variable by (1 when unscaled).
+pub(super) fn scale_of(v: &crate::problem::VariableInfo, settings: &GpmSettings) -> f64 {
+    variable_scale(v, settings.scaling).unwrap_or(1.0)
 }
