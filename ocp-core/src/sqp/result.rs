@@ -2,7 +2,6 @@
 //! largest violations, the closing lines of the log.
 
 use super::log::Log;
-use super::solver::Point;
 use super::SqpStatus;
 use crate::nlp::Nlp;
 use std::time::Instant;
@@ -41,31 +40,21 @@ pub struct SqpResult {
     pub elastic_restart: bool,
 }
 
-pub(super) fn done_best(
-    status: SqpStatus,
-    message: Option<String>,
+/// `r` ended with `status` at the point `(x, f)` with multipliers
+/// `lambda` and bound multipliers `z`.
+pub(super) fn done_at(
     mut r: SqpResult,
-    best: &Option<(f64, f64, Vec<f64>, Vec<f64>)>,
-    cur: Point,
-    lambda: &[f64],
-    z: &[f64],
+    (status, message): (SqpStatus, Option<String>),
+    (x, f): (Vec<f64>, f64),
+    (lambda, z): (Vec<f64>, Vec<f64>),
     start: Instant,
 ) -> SqpResult {
     r.status = status;
     r.message = message;
-    match best {
-        Some((_, f, x, l)) => {
-            r.x = x.clone();
-            r.objective = *f;
-            r.lambda = l.clone();
-        }
-        None => {
-            r.x = cur.x;
-            r.objective = cur.f;
-            r.lambda = lambda.to_vec();
-        }
-    }
-    r.z = z.to_vec();
+    r.x = x;
+    r.objective = f;
+    r.lambda = lambda;
+    r.z = z;
     r.seconds = start.elapsed().as_secs_f64();
     r
 }

@@ -119,7 +119,7 @@ fn iterate(ws: &mut Workspace, qp: &mut dyn QpSolver) -> Result<std::convert::In
             .map(|((_, le, _, _), de, _)| (de.clone(), le.clone(), false));
         let step = ws.qp_in_box(qp, k.theta, given);
         ws.elastic_streak_stop(&step, iter)?;
-        let Some((d, lam_qp, elastic)) = step.found.clone() else {
+        let Some((d, lam_qp, elastic)) = step.found else {
             let status = if near {
                 SqpStatus::SolvedAcceptable
             } else {

@@ -9,7 +9,7 @@ use super::filter::filter_accepts;
 use super::hessian::{bfgs_update, convexify, HessianAssembly};
 use super::kkt::{self, Kkt};
 use super::log::Log;
-use super::result::{done_best, finish, SqpResult};
+use super::result::{done_at, finish, SqpResult};
 use super::solver::{violation, Point};
 use super::{HessianMode, SqpSettings, SqpStatus};
 use crate::nlp::{EvalError, HessianElement, Nlp};
@@ -290,13 +290,10 @@ impl<'a> Workspace<'a> {
 
     /// Ends the solve at the current point with `status`.
     fn stop_here(&mut self, status: SqpStatus) -> Stop {
-        let mut r = std::mem::replace(&mut self.result, empty_result());
-        r.status = status;
-        r.x = self.cur.x.clone();
-        r.objective = self.cur.f;
-        r.lambda = self.lambda.clone();
-        r.z = self.zb.clone();
-        r.seconds = self.log.start.elapsed().as_secs_f64();
+        let r = std::mem::replace(&mut self.result, empty_result());
+        let point = (self.cur.x.clone(), self.cur.f);
+        let multipliers = (self.lambda.clone(), self.zb.clone());
+        let r = done_at(r, (status, None), point, multipliers, self.log.start);
         Box::new(finish(self.nlp, r, &self.cl, &self.cu, &self.log))
     }
 
@@ -306,25 +303,16 @@ impl<'a> Workspace<'a> {
         Box::new(finish(self.nlp, r, &self.cl, &self.cu, &self.log))
     }
 
-    /// The best iterate seen as a result with `status`, without the
-    /// closing report.
+    /// The best iterate seen (the current one before any) as a result with
+    /// `status`, without the closing report.
     pub fn best_result(&mut self, status: SqpStatus, message: Option<String>) -> SqpResult {
         let r = std::mem::replace(&mut self.result, empty_result());
-        let cur = Point {
-            x: self.cur.x.clone(),
-            f: self.cur.f,
-            c: vec![],
+        let (point, lambda) = match &self.best {
+            Some((_, f, x, l)) => ((x.clone(), *f), l.clone()),
+            None => ((self.cur.x.clone(), self.cur.f), self.lambda.clone()),
         };
-        done_best(
-            status,
-            message,
-            r,
-            &self.best,
-            cur,
-            &self.lambda,
-            &self.zb,
-            self.log.start,
-        )
+        let multipliers = (lambda, self.zb.clone());
+        done_at(r, (status, message), point, multipliers, self.log.start)
     }
 
     /// The QP's Hessian at the current point: the exact one convexified
