@@ -3,6 +3,7 @@
 //! the caller decides what to show (the command line renders the log on
 //! stderr; a test or an embedding program may keep it or drop it).
 
+use crate::qp::QpStatus;
 use crate::solve::MeshIteration;
 
 /// One SQP iteration, as its log line shows it.
@@ -64,8 +65,13 @@ pub enum Event<'a> {
     /// A sentence on what the SQP did or why it stopped: a restart, a
     /// saddle point, the largest violations at a failure.
     SqpNote(&'a str),
-    /// Detail for developers of the SQP (the QP's status when it failed).
-    SqpDebug(&'a str),
+    /// A QP of the SQP was solved: its status and iterations, and for an
+    /// elastic QP its penalty (detail for developers of the SQP).
+    QpSolved {
+        status: QpStatus,
+        iterations: usize,
+        elastic_penalty: Option<f64>,
+    },
     /// A mesh of the refinement was solved and checked.
     Mesh(MeshReport<'a>),
     /// A sentence on what the refinement did.

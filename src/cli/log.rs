@@ -32,7 +32,16 @@ impl Observer for StderrLog {
                 i.flags
             ),
             Event::SqpNote(s) | Event::MeshNote(s) => s.to_string(),
-            Event::SqpDebug(s) if self.verbose => format!("  {s}"),
+            Event::QpSolved {
+                status,
+                iterations,
+                elastic_penalty,
+            } if self.verbose => match elastic_penalty {
+                None => format!("  qp: {status:?} after {iterations} iterations"),
+                Some(nu) => format!(
+                    "  elastic qp: {status:?} after {iterations} iterations (penalty {nu:.1e})"
+                ),
+            },
             Event::Mesh(m) => {
                 let e = m.entry;
                 let backed = if m.backed_off > 0 {

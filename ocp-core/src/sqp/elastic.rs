@@ -83,10 +83,11 @@ pub(super) fn qp_step(
             ub,
         };
         let s0 = qp.solve(&data);
-        observer.observe(&Event::SqpDebug(&format!(
-            "qp: {:?} after {} iterations",
-            s0.status, s0.iterations
-        )));
+        observer.observe(&Event::QpSolved {
+            status: s0.status,
+            iterations: s0.iterations,
+            elastic_penalty: None,
+        });
         *qp_iterations += s0.iterations;
         if s0.status.usable() && s0.d.iter().all(|v| v.is_finite()) {
             let want = (1.1 * norm_inf(&s0.y) + 1e-6).min(1e12);
@@ -121,10 +122,11 @@ pub(super) fn qp_step(
             ub: &ube,
         };
         let mut s1 = qp.solve(&data);
-        observer.observe(&Event::SqpDebug(&format!(
-            "elastic qp: {:?} after {} iterations (penalty {:.1e})",
-            s1.status, s1.iterations, *nu
-        )));
+        observer.observe(&Event::QpSolved {
+            status: s1.status,
+            iterations: s1.iterations,
+            elastic_penalty: Some(*nu),
+        });
         *qp_iterations += s1.iterations;
         if !s1.status.usable() || s1.d.iter().any(|v| !v.is_finite()) {
             return match found {
