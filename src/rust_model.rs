@@ -102,6 +102,8 @@ pub struct ModelBuilder {
 pub struct RustModel {
     info: ProblemInfo,
     point_names: Vec<String>,
+    state_names: Vec<String>,
+    static_names: Vec<String>,
     dynamics: PointFn,
     path: Vec<PointScalar>,
     running: Option<PointScalar>,
@@ -272,6 +274,8 @@ impl ModelBuilder {
             point_hess: lower(d.point_inputs()),
             end_jac: dense(d.endpoint_outputs(), d.endpoint_inputs()),
             end_hess: lower(d.endpoint_inputs()),
+            state_names: info.states.iter().map(|v| v.name.clone()).collect(),
+            static_names: info.statics.iter().map(|v| v.name.clone()).collect(),
             info,
             point_names,
             dynamics,
@@ -307,11 +311,9 @@ impl RustModel {
         out
     }
     fn endpoint_d(&self, e: &[D]) -> Vec<D> {
-        let names = |v: &[VariableInfo]| v.iter().map(|v| v.name.clone()).collect::<Vec<_>>();
-        let (states, statics) = (names(&self.info.states), names(&self.info.statics));
         let ends = Endpoints {
-            states: &states,
-            statics: &statics,
+            states: &self.state_names,
+            statics: &self.static_names,
             e,
         };
         let mut j = self
