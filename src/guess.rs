@@ -80,15 +80,7 @@ pub(crate) fn make<'a>(
             }
             ps.time_limit = Some(time_limit);
             let seed = pso_seed(model, &ps)?;
-            let report = PsoReport {
-                length: seed.length,
-                violation: seed.violation,
-                fitness: seed.fitness,
-                swarms: seed.swarms,
-                seconds: seed.seconds,
-                timed_out: seed.timed_out,
-            };
-            (seed.guess, Some(report))
+            (seed.guess, Some(seed.report))
         }
         Guess::File(path) => (file_guess(model, &path)?, None),
     })

@@ -370,7 +370,10 @@ fn the_pso_seed_dodges_a_moving_obstacle_where_it_is() {
         s.rng = rng;
         let seed = pso_seed(m, &s).unwrap();
         let (t0, tf) = seed.guess.times(m);
-        assert!((tf - t0 - seed.length).abs() < 1e-9, "tf = length / speed");
+        assert!(
+            (tf - t0 - seed.report.length).abs() < 1e-9,
+            "tf = length / speed"
+        );
         let worst = (0..=2000)
             .map(|k| {
                 let tau = k as f64 / 2000.0;

@@ -5,6 +5,7 @@
 //! nothing of obstacles: whatever the path constraints say is what it avoids.
 
 use super::{default_guess, InitialGuess};
+use crate::observe::PsoReport;
 use crate::problem::{OcpModel, SeedSpec, TimeEnd};
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -220,16 +221,8 @@ pub struct PsoSeed<'a> {
     pub guess: InitialGuess<'a>,
     /// The best path's waypoints (start, interior, end).
     pub waypoints: Vec<Vec<f64>>,
-    pub length: f64,
-    /// Path-constraint violation of the best path at the fitness samples.
-    pub violation: f64,
-    pub fitness: f64,
-    /// Swarms run.
-    pub swarms: usize,
-    /// Seconds the swarms took.
-    pub seconds: f64,
-    /// The swarms stopped at `time_limit` with their best paths so far.
-    pub timed_out: bool,
+    /// The best path's length, violation and fitness, and the swarms' time.
+    pub report: PsoReport,
 }
 
 /// The fitness's working storage, one per swarm.
@@ -707,15 +700,18 @@ pub fn pso_seed<'a>(
     let timed_out = timed_out.load(Ordering::Relaxed);
     let seconds = started.elapsed().as_secs_f64();
     let (guess, waypoints, length) = swarm.guess(&gbest);
-    Ok(PsoSeed {
-        guess,
-        waypoints,
+    let report = PsoReport {
         length,
         violation: gfit.2,
         fitness: gfit.0,
         swarms: settings.swarms.max(1),
         seconds,
         timed_out,
+    };
+    Ok(PsoSeed {
+        guess,
+        waypoints,
+        report,
     })
 }
 
