@@ -52,6 +52,11 @@ pub enum QpBackend {
     Clarabel,
     /// OSQP (ADMM); only with the cargo feature `osqp`.
     Osqp,
+    /// The built-in dual active-set method, hot-started from the previous
+    /// QP's working set, with the interior-point method for the QPs it
+    /// hands on (`active_set`).
+    #[serde(rename = "active_set")]
+    ActiveSet,
 }
 
 impl QpBackend {
@@ -61,6 +66,7 @@ impl QpBackend {
             QpBackend::Ipm => "ipm",
             QpBackend::Clarabel => "clarabel",
             QpBackend::Osqp => "osqp",
+            QpBackend::ActiveSet => "active_set",
         }
     }
 }
@@ -159,7 +165,10 @@ const SCHEMA: &[(&str, Kind)] = &[
     ("scaling", Kind::Choice(&["bounds", "none"])),
     ("print_level", Kind::Int(0)),
     ("output", Kind::Text),
-    ("qp", Kind::Choice(&["ipm", "clarabel", "osqp"])),
+    (
+        "qp",
+        Kind::Choice(&["ipm", "clarabel", "osqp", "active_set"]),
+    ),
     ("time_limit", Kind::Positive),
     ("mesh", Kind::Choice(&["none", "hp"])),
     ("mesh_tol", Kind::Positive),
@@ -257,6 +266,7 @@ impl Settings {
                 self.qp = match t {
                     "clarabel" => QpBackend::Clarabel,
                     "osqp" => QpBackend::Osqp,
+                    "active_set" => QpBackend::ActiveSet,
                     _ => QpBackend::Ipm,
                 }
             }

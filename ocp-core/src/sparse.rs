@@ -86,6 +86,35 @@ impl Csc {
         }
         s
     }
+    /// `A'`, with sorted row indices when `A`'s are.
+    pub fn transpose(&self) -> Csc {
+        let mut count = vec![0usize; self.nrows + 1];
+        for &r in &self.rowval {
+            count[r + 1] += 1;
+        }
+        for r in 0..self.nrows {
+            count[r + 1] += count[r];
+        }
+        let colptr = count.clone();
+        let mut next = count;
+        let mut rowval = vec![0; self.nnz()];
+        let mut nzval = vec![0.0; self.nnz()];
+        for c in 0..self.ncols {
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                let r = self.rowval[k];
+                rowval[next[r]] = c;
+                nzval[next[r]] = self.nzval[k];
+                next[r] += 1;
+            }
+        }
+        Csc {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            colptr,
+            rowval,
+            nzval,
+        }
+    }
     pub fn nnz(&self) -> usize {
         self.rowval.len()
     }

@@ -273,3 +273,104 @@ fn interior_point_method_reports_an_infeasible_qp_infeasible() {
     assert!(!ipm.solve_own(&qp).status.usable());
     assert_eq!(ipm.solve(&qp).status, QpStatus::Infeasible);
 }
+
+#[test]
+fn active_set_alone_hot_starts_a_sequence_of_qps() {
+    use ocp_core::qp::{ActiveSetQp, ClarabelQp, QpSolver};
+    // a sequence of QPs of one pattern whose data drift as an SQP's do,
+    // with many active bounds and rows: every one solved by the active-set
+    // method itself (no fallback), hot-started from the previous working
+    // set, and matching Clarabel's answer
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % 20001) as f64 / 10000.0 - 1.0
+    };
+    let (n, m) = (30, 20);
+    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+    let ad0: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+    let q0: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
+    let mut active = ActiveSetQp::default();
+    // the budget after which the SQP hands a QP on is a cost policy; this
+    // test is about the answers
+    active.max_iter = 1000;
+    for step in 0..12 {
+        let t = 0.02 * step as f64;
+        let mut pd = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() / n as f64
+                    + if i == j { 0.05 + t } else { 0.0 };
+            }
+        }
+        let ad: Vec<f64> = ad0
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + t * ((k % 7) as f64 - 3.0) / 10.0)
+            .collect();
+        let p = dense_to_csc(n, n, &pd, true);
+        let a = dense_to_csc(m, n, &ad, false);
+        let q: Vec<f64> = q0.iter().map(|v| v + t).collect();
+        // rows: five equalities, the rest one- or two-sided
+        let l: Vec<f64> = (0..m)
+            .map(|i| match i % 4 {
+                0 => 0.1 * t,
+                1 => f64::NEG_INFINITY,
+                _ => -0.5,
+            })
+            .collect();
+        let u: Vec<f64> = (0..m)
+            .map(|i| match i % 4 {
+                0 => 0.1 * t,
+                2 => f64::INFINITY,
+                _ => 0.4,
+            })
+            .collect();
+        let lb = vec![-0.3; n];
+        let mut ub = vec![0.3; n];
+        ub[n - 1] = -0.3; // a fixed variable
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            l: &l,
+            u: &u,
+            lb: &lb,
+            ub: &ub,
+        };
+        let s = active
+            .solve_own(&data)
+            .unwrap_or_else(|| panic!("step {step}: the active-set method gave up"));
+        assert_eq!(s.status, QpStatus::Solved, "step {step}");
+        let r = ClarabelQp::default().solve(&data);
+        assert!(r.status.usable());
+        let diff =
+            s.d.iter()
+                .zip(&r.d)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+        assert!(
+            data.violation(&s.d) < 1e-8,
+            "step {step}: violation {}",
+            data.violation(&s.d)
+        );
+        let (fs, fr) = (data.objective(&s.d), data.objective(&r.d));
+        assert!(
+            diff < 1e-6 || fs <= fr,
+            "step {step}: differs from Clarabel by {diff}, objectives {fs} and {fr}"
+        );
+        // stationarity with the sign convention of every backend
+        let mut res = q.clone();
+        p.sym_upper_mul_add(&s.d, &mut res);
+        a.tr_mul_add(&s.y, &mut res);
+        res.iter_mut().zip(&s.z).for_each(|(v, z)| *v += z);
+        assert!(
+            res[..n - 1].iter().all(|v| v.abs() < 1e-8),
+            "step {step}: {res:?}"
+        );
+    }
+    assert_eq!(active.stats.fallbacks, 0);
+    assert_eq!(active.stats.hot_starts, 11);
+}

@@ -11,11 +11,15 @@
 //! KKT conditions are `P d + q + A'y + z = 0`, with `y_i > 0` (`z_j > 0`)
 //! when the upper side is active and `< 0` when the lower side is.
 
+mod active_set;
 mod clarabel;
 mod ipm;
+mod kkt;
 #[cfg(feature = "osqp")]
 mod osqp;
+mod scaling;
 
+pub use self::active_set::{ActiveSetQp, ActiveSetStats};
 pub use self::clarabel::ClarabelQp;
 pub use self::ipm::IpmQp;
 #[cfg(feature = "osqp")]
@@ -46,6 +50,28 @@ impl QpData<'_> {
     pub fn objective(&self, d: &[f64]) -> f64 {
         0.5 * self.p.sym_upper_quad(d) + self.q.iter().zip(d).map(|(a, b)| a * b).sum::<f64>()
     }
+    /// The status of a QP no backend should try: `Failed` for non-finite
+    /// data, `Infeasible` for a row or bound with its sides crossed (or an
+    /// equality to an infinite value).
+    pub fn invalid(&self) -> Option<QpStatus> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(self.q)
+            || !finite(&self.p.nzval)
+            || !finite(&self.a.nzval)
+            || !finite(self.lb)
+            || !finite(self.ub)
+            || self.l.iter().chain(self.u).any(|v| v.is_nan())
+        {
+            return Some(QpStatus::Failed);
+        }
+        let empty_row =
+            |i: usize| self.l[i] > self.u[i] || (self.l[i] == self.u[i] && !self.l[i].is_finite());
+        if (0..self.m()).any(empty_row) || (0..self.n()).any(|j| self.lb[j] > self.ub[j]) {
+            return Some(QpStatus::Infeasible);
+        }
+        None
+    }
+
     /// Largest violation of the constraints and bounds at `d`.
     pub fn violation(&self, d: &[f64]) -> f64 {
         let mut ad = vec![0.0; self.m()];
@@ -119,6 +145,7 @@ pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
     match name {
         "clarabel" => Some(Box::new(ClarabelQp::default())),
         "ipm" => Some(Box::new(IpmQp::default())),
+        "active_set" => Some(Box::new(ActiveSetQp::default())),
         #[cfg(feature = "osqp")]
         "osqp" => Some(Box::new(OsqpQp::default())),
         _ => None,
@@ -132,7 +159,7 @@ pub fn solver_for(choice: crate::settings::QpBackend) -> Option<Box<dyn QpSolver
 
 /// Names of the backends compiled in.
 pub fn backends() -> Vec<&'static str> {
-    let mut v = vec!["ipm", "clarabel"];
+    let mut v = vec!["ipm", "clarabel", "active_set"];
     if cfg!(feature = "osqp") {
         v.push("osqp");
     }
