@@ -32,7 +32,8 @@ pub(super) struct Outcome {
     pub updates: usize,
 }
 
-/// Why a run gave up; the caller starts cold or hands the QP on.
+/// Why a run gave up; the caller hands the QP on (or, from a cold start
+/// with guessed bounds, tries once more without them).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum GiveUp {
     /// `K0` could not be factored, or a solve gave a non-finite value.
@@ -266,9 +267,7 @@ impl State<'_> {
             *iterations += 1;
             let Direction { dd, dm, v0 } = self.direction(p, side)?;
             let curv = -sg * self.kkt.dot(p, &dd);
-            let mut a = vec![0.0; self.qp.n()];
-            self.kkt.axpy(p, 1.0, &mut a);
-            let a2: f64 = a.iter().map(|v| v * v).sum();
+            let a2 = self.kkt.norm2(p);
             if curv < -1e-3 * a2 * self.curv_scale {
                 return Err(GiveUp::Indefinite);
             }
@@ -286,7 +285,8 @@ impl State<'_> {
             };
             let mut t1 = f64::INFINITY;
             let mut leaving = None;
-            for (c, s) in self.signed() {
+            let signed = self.signed();
+            for &(c, s) in &signed {
                 let dy = dm[idx(m, c)];
                 if (s as f64) * dy < 0.0 {
                     let t = (-self.mult[idx(m, c)] / dy).max(0.0);
@@ -303,7 +303,7 @@ impl State<'_> {
             if !dependent {
                 self.d.iter_mut().zip(&dd).for_each(|(x, v)| *x += t * v);
             }
-            for (c, _) in self.signed() {
+            for &(c, _) in &signed {
                 self.mult[idx(m, c)] += t * dm[idx(m, c)];
             }
             self.mult[idx(m, p)] += sg * t;

@@ -39,10 +39,36 @@ const BASES: usize = 4;
 const REUSE: usize = 6;
 
 /// A kept base: the symbolic factorization of one working set's KKT
-/// matrix.
+/// matrix, with its matrices (regularized and exact) to refill.
 pub(super) struct Base {
     pat: Pattern,
     sides: Sides,
+    /// Each variable's unit row, if it has one.
+    unit: Vec<usize>,
+    k_reg: Csc,
+    k_exact: Csc,
+}
+
+impl Base {
+    fn new(qp: &QpData, sides: &Sides) -> Option<Base> {
+        let n = qp.n();
+        let kinds: Vec<Kind> = (sides.rows.iter())
+            .map(|&s| if s != 0 { Kind::Eq } else { Kind::Free })
+            .collect();
+        let fixed: Vec<usize> = (0..n).filter(|&j| sides.vars[j] != 0).collect();
+        let pat = Pattern::new(qp, &kinds, &fixed)?;
+        let mut unit = vec![NONE; n];
+        for (f, &j) in fixed.iter().enumerate() {
+            unit[j] = pat.dim - fixed.len() + f;
+        }
+        Some(Base {
+            unit,
+            k_reg: pat.k.clone(),
+            k_exact: pat.k.clone(),
+            pat,
+            sides: sides.clone(),
+        })
+    }
 }
 
 /// A column of the border.
@@ -62,10 +88,6 @@ pub(super) struct Kkt<'a> {
     qp: &'a QpData<'a>,
     /// `A'`: its column `i` is row `i` of `A`.
     at: &'a Csc,
-    k_reg: Csc,
-    k_exact: Csc,
-    /// Each variable's unit row in the base, if it has one.
-    unit: Vec<usize>,
     /// The base working set.
     pub base: Sides,
     pub borders: Vec<Border>,
@@ -85,21 +107,6 @@ impl<'a> Kkt<'a> {
             cur: usize::MAX,
             qp,
             at,
-            k_reg: Csc {
-                nrows: 0,
-                ncols: 0,
-                colptr: vec![0],
-                rowval: Vec::new(),
-                nzval: Vec::new(),
-            },
-            k_exact: Csc {
-                nrows: 0,
-                ncols: 0,
-                colptr: vec![0],
-                rowval: Vec::new(),
-                nzval: Vec::new(),
-            },
-            unit: vec![NONE; qp.n()],
             base: Sides::empty(qp.n(), qp.m()),
             borders: Vec::new(),
             u: Vec::new(),
@@ -118,7 +125,7 @@ impl<'a> Kkt<'a> {
     pub fn pos(&self, con: Con) -> Option<usize> {
         let k = match con {
             Con::Row(i) => self.bases[self.cur].pat.krow[i],
-            Con::Var(j) => self.unit[j],
+            Con::Var(j) => self.bases[self.cur].unit[j],
         };
         (k != NONE).then_some(k)
     }
@@ -139,21 +146,13 @@ impl<'a> Kkt<'a> {
                 self.border_to(base)
             }
             _ => {
-                let qp = self.qp;
-                let kinds: Vec<Kind> = (base.rows.iter())
-                    .map(|&s| if s != 0 { Kind::Eq } else { Kind::Free })
-                    .collect();
-                let fixed: Vec<usize> = (0..qp.n()).filter(|&j| base.vars[j] != 0).collect();
-                let Some(pat) = Pattern::new(qp, &kinds, &fixed) else {
+                let Some(b) = Base::new(self.qp, base) else {
                     return false;
                 };
                 if self.bases.len() >= BASES {
                     self.bases.remove(0);
                 }
-                self.bases.push(Base {
-                    pat,
-                    sides: base.clone(),
-                });
+                self.bases.push(b);
                 self.factor_base(self.bases.len() - 1)
             }
         }
@@ -182,38 +181,24 @@ impl<'a> Kkt<'a> {
         let qp = self.qp;
         let n = qp.n();
         self.cur = k;
-        let Base { pat, sides } = &mut self.bases[k];
-        let dim = pat.dim;
-        self.unit = vec![NONE; n];
-        let fixed: Vec<usize> = (0..n).filter(|&j| sides.vars[j] != 0).collect();
-        for (f, &j) in fixed.iter().enumerate() {
-            self.unit[j] = dim - fixed.len() + f;
-        }
-        self.k_exact = pat.k.clone();
-        self.k_reg = pat.k.clone();
-        let ncon = dim - n;
-        pat.fill(qp, &vec![0.0; n], &vec![0.0; ncon], &mut self.k_exact);
-        pat.fill(
-            qp,
-            &vec![EPS_PRIMAL; n],
-            &vec![-EPS_ROW; ncon],
-            &mut self.k_reg,
-        );
-        self.base = sides.clone();
+        let b = &mut self.bases[k];
+        let ncon = b.pat.dim - n;
+        (b.pat).fill(qp, &vec![0.0; n], &vec![0.0; ncon], &mut b.k_exact);
+        let (dx, dr) = (vec![EPS_PRIMAL; n], vec![-EPS_ROW; ncon]);
+        b.pat.fill(qp, &dx, &dr, &mut b.k_reg);
+        self.base = b.sides.clone();
         self.borders.clear();
         self.u.clear();
         self.s.clear();
         self.lu = None;
         self.factorizations += 1;
-        pat.factor(&self.k_reg.nzval)
+        b.pat.factor(&b.k_reg.nzval)
     }
 
     /// `K0^-1 b`; a breakdown of the factorization makes it NaN.
     fn solve_base(&mut self, b: &[f64]) -> Vec<f64> {
-        let cur = self.cur;
-        let (mut x, res) = self.bases[cur]
-            .pat
-            .solve_refined(&self.k_exact, b, SOLVE_TOL);
+        let Base { pat, k_exact, .. } = &mut self.bases[self.cur];
+        let (mut x, res) = pat.solve_refined(k_exact, b, SOLVE_TOL);
         if res.is_nan() || res > SOLVE_ACCEPT {
             x[0] = f64::NAN;
         }
@@ -232,6 +217,16 @@ impl<'a> Kkt<'a> {
                     .sum()
             }
             Con::Var(j) => x[j],
+        }
+    }
+
+    /// `|a|^2` for a constraint's normal `a`.
+    pub fn norm2(&self, con: Con) -> f64 {
+        match con {
+            Con::Row(i) => (self.at.nzval[self.at.colptr[i]..self.at.colptr[i + 1]].iter())
+                .map(|v| v * v)
+                .sum(),
+            Con::Var(_) => 1.0,
         }
     }
 

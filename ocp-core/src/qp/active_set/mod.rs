@@ -15,8 +15,8 @@
 //! elastic QPs, with their small curvature on the elastic variables)
 //! are. A QP it gives up on (a failed factorization, a direction of
 //! negative curvature, too many iterations, an answer that does not check)
-//! is tried again from a cold start and then handed to the interior-point
-//! backend, so every QP gets an answer.
+//! is handed to the interior-point backend, so every QP gets an answer,
+//! and that answer's working set starts the next QP of its shape.
 
 mod dual;
 mod kkt;
@@ -119,7 +119,11 @@ impl Sides {
                 _ => 0,
             };
         }
-        let diag = p_diagonal(qp.p);
+        let diag = if hot.is_none() && guess_bounds {
+            p_diagonal(qp.p)
+        } else {
+            Vec::new()
+        };
         for j in 0..n {
             s.vars[j] = match hot.map(|h| h.vars[j]) {
                 _ if qp.lb[j] == qp.ub[j] => 2,
@@ -164,7 +168,8 @@ pub struct ActiveSetStats {
     pub solves: usize,
     /// Solves started from the previous QP's working set.
     pub hot_starts: usize,
-    /// Numeric factorizations of the KKT matrix.
+    /// Numeric factorizations of the KKT matrix (in the solves this
+    /// method finished; so are the Schur updates).
     pub factorizations: usize,
     /// Changes of the Schur complement (a border column added or removed).
     pub schur_updates: usize,
@@ -261,9 +266,16 @@ impl ActiveSetQp {
 
     /// This method alone: `None` when it gave up from both starts.
     pub fn solve_own(&mut self, qp: &QpData) -> Option<QpSolution> {
+        let slot = self.slot(qp, &Kind::of(qp));
+        self.solve_in(qp, slot)
+    }
+
+    /// [`ActiveSetQp::solve_own`] with `qp`'s slot found.
+    fn solve_in(&mut self, qp: &QpData, slot: usize) -> Option<QpSolution> {
         let m = qp.m();
-        let kinds = Kind::of(qp);
-        let slot = self.slot(qp, &kinds);
+        if let Some(status) = qp.invalid() {
+            return Some(QpSolution::failed(qp.n(), m, status));
+        }
         if self.cache[slot].skip > 0 {
             self.cache[slot].skip -= 1;
             return None;
@@ -317,21 +329,17 @@ impl QpSolver for ActiveSetQp {
     }
 
     fn solve(&mut self, qp: &QpData) -> QpSolution {
-        let (n, m) = (qp.n(), qp.m());
         self.stats.solves += 1;
-        if let Some(status) = qp.invalid() {
-            return QpSolution::failed(n, m, status);
-        }
-        if let Some(sol) = self.solve_own(qp) {
+        let slot = self.slot(qp, &Kind::of(qp));
+        if let Some(sol) = self.solve_in(qp, slot) {
             return sol;
         }
         self.stats.fallbacks += 1;
         let sol = self.fallback.solve(qp);
         // the next QP of this shape starts from this answer's working set
         if sol.status.usable() {
-            let kinds = Kind::of(qp);
-            let slot = self.slot(qp, &kinds);
-            self.cache[slot].last = Some(Sides::of_solution(qp, &kinds, &sol));
+            let s = &mut self.cache[slot];
+            s.last = Some(Sides::of_solution(qp, &s.kinds, &sol));
         }
         sol
     }
