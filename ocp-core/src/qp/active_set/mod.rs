@@ -297,8 +297,10 @@ impl ActiveSetQp {
         }
         let ws = Sides::start(&scaled, kinds, hot.as_ref(), true);
         let mut run = dual::run(bases, &scaled, kinds, &at, &ws, self.tol, self.max_iter);
-        // the bounds guessed for a cold start may be dependent on the rows
-        if run.is_err() && hot.is_none() {
+        // the bounds guessed for a cold start may be dependent on the rows;
+        // a start that ran out of iterations would only run out again
+        let retry = matches!(run, Err(e) if e != dual::GiveUp::Iterations);
+        if retry && hot.is_none() {
             let ws = Sides::start(&scaled, kinds, None, false);
             run = dual::run(bases, &scaled, kinds, &at, &ws, self.tol, self.max_iter);
         }
