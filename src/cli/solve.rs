@@ -391,6 +391,12 @@ pub fn summary_json(
         "problem": info.name,
         "status": sol.status.to_string(),
         "message": sol.sqp.message.as_ref().filter(|_| !sol.status.is_success()),
+        "blocking": sol.sqp.blocking,
+        "violated": if sol.status.is_success() {
+            vec![]
+        } else {
+            sol.sqp.worst_constraints.iter().map(|w| w.0.as_str()).collect::<Vec<_>>()
+        },
         "objective": sol.objective,
         "control_penalty": sol.penalty,
         "statics": statics,
@@ -433,6 +439,18 @@ fn print_summary(
         .filter(|_| !sol.status.is_success())
     {
         println!("why       {why}");
+    }
+    if sol.status == ocp_core::sqp::SqpStatus::LocallyInfeasible {
+        let names: Vec<&str> = sol
+            .sqp
+            .worst_constraints
+            .iter()
+            .map(|w| w.0.as_str())
+            .collect();
+        println!("violated  {}", names.join("; "));
+    }
+    if !sol.sqp.blocking.is_empty() {
+        println!("held by   {}", sol.sqp.blocking.join("; "));
     }
     println!(
         "objective {:.10}  ({} {})",

@@ -54,6 +54,12 @@ pub trait Nlp {
         lambda: &[f64],
         values: &mut [Vec<f64>],
     ) -> Result<(), EvalError>;
+    /// The factors the NLP's constraints were multiplied by (row scaling),
+    /// when they were: the solver's constraint tolerance then holds in the
+    /// user's units too, as IPOPT's `constr_viol_tol` does.
+    fn constraint_scales(&self) -> Option<&[f64]> {
+        None
+    }
     /// A readable name of constraint `i`, e.g. `clear[2,3] at t = 31.4`.
     fn constraint_name(&self, i: usize) -> String {
         format!("c[{i}]")

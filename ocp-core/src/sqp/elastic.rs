@@ -19,6 +19,21 @@ use crate::sparse::{norm_inf, Csc};
 pub const ELASTIC_STREAK: usize = 10;
 /// The elastic penalty of a solve started again after [`ELASTIC_STREAK`].
 pub const RESTART_PENALTY: f64 = 1e4;
+/// Elastic steps in a row that together cut the violation by less than
+/// [`STALL_DECREASE`] (relative) end a solve that cannot start again as
+/// `LocallyInfeasible`: the iterates sit at a stationary point of the
+/// violation, or creep along a valley of it that no step count will cross.
+pub const STALL_STEPS: usize = 10;
+/// See [`STALL_STEPS`].
+pub const STALL_DECREASE: f64 = 0.01;
+/// Plain QPs in a row found inconsistent after which the elastic QP is
+/// solved directly, [`SKIP_PLAIN`] times before the plain QP is tried
+/// again: in a long elastic run each plain try costs a full QP solve to
+/// learn what the last ones said, and trying it every third iteration keeps
+/// the full steps to feasibility once the constraints are consistent.
+const SKIP_PLAIN_AFTER: usize = 2;
+/// See [`SKIP_PLAIN_AFTER`].
+const SKIP_PLAIN: usize = 2;
 /// The elastic QP: `min q'd + rho (1'v + 1'w)` with `l <= J d + v - w <= u`.
 struct Elastic {
     p: Csc,
@@ -51,9 +66,9 @@ impl Elastic {
     }
 }
 
-/// One QP step: the plain QP, or when it has no usable answer the elastic
-/// QP with the penalty raised until the linearized violation at least
-/// halves. Returns (step, multipliers, elastic) and updates the merit's
+/// One QP step: the plain QP, or when it has no usable answer (or
+/// `elastic_only`) the elastic QP with the penalty raised until the
+/// linearized violation at least halves. Returns (step, multipliers, elastic) and updates the merit's
 /// penalty `nu` from the multipliers: up at once, down gradually (a penalty
 /// left high after an elastic phase stalls the steps).
 #[allow(clippy::too_many_arguments)]
@@ -67,12 +82,12 @@ pub(super) fn qp_step(
     theta: f64,
     (c, cl, cu): (&[f64], &[f64], &[f64]),
     nu: &mut f64,
-    restoring: bool,
+    elastic_only: bool,
     qp_iterations: &mut usize,
     observer: &dyn Observer,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
     let (n, m) = (g.len(), lo.len());
-    if !restoring {
+    if !elastic_only {
         let data = QpData {
             p,
             q: g,
@@ -236,6 +251,8 @@ impl Workspace<'_> {
             } else {
                 &mut self.nu
             };
+            let skip = self.inconsistent_run >= SKIP_PLAIN_AFTER && self.plain_skipped < SKIP_PLAIN;
+            let elastic_only = self.restoring || skip;
             match qp_step(
                 qp,
                 &self.hess.assembler.matrix,
@@ -246,11 +263,21 @@ impl Workspace<'_> {
                 theta,
                 (&self.cur.c, &self.cl, &self.cu),
                 nu,
-                self.restoring,
+                elastic_only,
                 &mut self.result.qp_iterations,
                 self.log.observer,
             ) {
                 Ok(step) => {
+                    if !self.restoring {
+                        if skip {
+                            self.plain_skipped += 1;
+                        } else {
+                            // the plain QP was tried: elastic means it failed
+                            self.plain_skipped = 0;
+                            self.inconsistent_run =
+                                if step.2 { self.inconsistent_run + 1 } else { 0 };
+                        }
+                    }
                     found = Some(step);
                     break;
                 }
@@ -302,28 +329,42 @@ impl Workspace<'_> {
     }
 
     /// After an elastic step that no longer reduces the linearized
-    /// violation with the penalty at its cap, three times in a row: the
-    /// problem is locally infeasible.
+    /// violation with the penalty at its cap, three times in a row, or
+    /// after [`STALL_STEPS`] elastic steps that together hardly reduce the
+    /// violation (in a solve that will not start again): the problem is
+    /// locally infeasible.
     pub fn infeasible_stop(
         &mut self,
         theta: f64,
         theta_lin: f64,
         elastic: bool,
     ) -> Result<(), Stop> {
+        let tol = self.settings.constr_tol;
         if !elastic {
             self.infeasible_steps = 0;
+            self.stall = (f64::INFINITY, 0);
             return Ok(());
         }
         self.flags.push('e');
-        if theta > self.settings.constr_tol
-            && theta - theta_lin <= 1e-8 * theta.max(1.0)
-            && self.nu >= 1e8
-        {
+        if theta > tol && theta - theta_lin <= 1e-8 * theta.max(1.0) && self.nu >= 1e8 {
             self.infeasible_steps += 1;
             if self.infeasible_steps >= 3 {
                 let why = "the linearized constraints are inconsistent and no step reduces their violation";
                 return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why.into())));
             }
+        }
+        if theta < (1.0 - STALL_DECREASE) * self.stall.0 {
+            self.stall = (theta, 0);
+        } else {
+            self.stall.1 += 1;
+        }
+        let will_restart = self.settings.elastic_penalty < RESTART_PENALTY;
+        if self.stall.1 >= STALL_STEPS && theta > tol && !will_restart {
+            let why = format!(
+                "over {STALL_STEPS} elastic steps the violation fell by less than {:.0}%: a stationary point of the violation",
+                100.0 * STALL_DECREASE
+            );
+            return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
         }
         Ok(())
     }

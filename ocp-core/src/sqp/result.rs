@@ -25,6 +25,11 @@ pub struct SqpResult {
     pub seconds: f64,
     /// The constraints with the largest violation at `x`: (name, violation).
     pub worst_constraints: Vec<(String, f64)>,
+    /// For a `LocallyInfeasible` stop: the bounds and constraints that hold
+    /// but keep the violation from falling (active, with a large share of
+    /// its gradient), strongest first, one entry per name.
+    #[serde(default)]
+    pub blocking: Vec<String>,
     /// The error behind a `NumericalError` or `QpFailed`.
     pub message: Option<String>,
     /// The most negative eigenvalue of the reduced Hessian when `x` is a
@@ -80,6 +85,9 @@ pub(super) fn finish(
             .map(|&(i, x)| (nlp.constraint_name(i), x))
             .collect();
     }
+    if r.status == SqpStatus::LocallyInfeasible {
+        r.blocking = blocking(nlp, &r.x, &r.lambda, (cl, cu));
+    }
     log.line(&format!(
         "SQP: {} ({}) after {} iterations, {:.3} s",
         r.status,
@@ -96,5 +104,92 @@ pub(super) fn finish(
             log.line(&format!("  {v:10.3e}  {name}"));
         }
     }
+    if !r.blocking.is_empty() {
+        log.line(&format!("SQP: held up by {}", r.blocking.join("; ")));
+    }
     r
+}
+
+/// Names at most this many blocking bounds and constraints.
+const BLOCKING: usize = 6;
+
+/// The active bounds and satisfied active constraints that hold the
+/// violation up at a stationary point of it: with multipliers `lambda` from
+/// the elastic QPs (the violated rows' near the penalty), `J' lambda` is
+/// the gradient the violation would follow, and a bound it pushes against,
+/// or a satisfied row with a multiplier at least 1% of the violated rows'
+/// largest, blocks it. Repeats of a name at other points are counted, not
+/// listed.
+fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])) -> Vec<String> {
+    let (n, m) = (nlp.n(), nlp.m());
+    let mut c = vec![0.0; m];
+    let structure = nlp.jacobian_structure();
+    let mut jv = vec![0.0; structure.len()];
+    if lambda.len() != m || nlp.constraints(x, &mut c).is_err() || nlp.jacobian(x, &mut jv).is_err()
+    {
+        return vec![];
+    }
+    let near = |a: f64, b: f64| b.is_finite() && (a - b).abs() <= 1e-6 * (1.0 + b.abs());
+    let violated = |i: usize| {
+        c[i] < cl[i] - 1e-6 * (1.0 + cl[i].abs()) || c[i] > cu[i] + 1e-6 * (1.0 + cu[i].abs())
+    };
+    let scale = (0..m)
+        .filter(|&i| violated(i))
+        .map(|i| lambda[i].abs())
+        .fold(0.0, f64::max);
+    if scale == 0.0 || !scale.is_finite() {
+        return vec![];
+    }
+    let mut r = vec![0.0; n];
+    for (&(i, j), v) in structure.iter().zip(&jv) {
+        r[j] += v * lambda[i];
+    }
+    let (xl, xu) = nlp.variable_bounds();
+    // (strength, name, side)
+    let mut found: Vec<(f64, String, &str)> = Vec::new();
+    for j in 0..n {
+        let side = if near(xl[j], xu[j]) {
+            Some("fixed")
+        } else if near(x[j], xl[j]) && r[j] > 0.0 {
+            Some("at its lower bound")
+        } else if near(x[j], xu[j]) && r[j] < 0.0 {
+            Some("at its upper bound")
+        } else {
+            None
+        };
+        if let Some(side) = side {
+            found.push((r[j].abs(), nlp.variable_name(j), side));
+        }
+    }
+    for i in 0..m {
+        let active =
+            (near(c[i], cl[i]) && lambda[i] < 0.0) || (near(c[i], cu[i]) && lambda[i] > 0.0);
+        if active && !violated(i) && cl[i] != cu[i] {
+            found.push((lambda[i].abs(), nlp.constraint_name(i), ""));
+        }
+    }
+    found.retain(|f| f.0 >= 1e-2 * scale);
+    found.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // one entry per name and side: the name is what comes before " at "
+    let mut groups: Vec<(String, String, usize)> = Vec::new();
+    for (_, name, side) in found {
+        let key = format!("{} {side}", name.split(" at ").next().unwrap_or(&name));
+        let name = if side.is_empty() {
+            name
+        } else {
+            format!("{name} ({side})")
+        };
+        match groups.iter_mut().find(|g| g.0 == key) {
+            Some(g) => g.2 += 1,
+            None => groups.push((key, name, 1)),
+        }
+    }
+    groups
+        .into_iter()
+        .take(BLOCKING)
+        .map(|(_, name, count)| match count {
+            1 => name,
+            k => format!("{name} and {} more point(s)", k - 1),
+        })
+        .collect()
 }

@@ -16,7 +16,8 @@ pub enum HessianMode {
 pub struct SqpSettings {
     /// Tolerance on the scaled dual infeasibility and complementarity (default 1e-6).
     pub tol: f64,
-    /// Tolerance on the constraint violation of the scaled NLP (default 1e-6).
+    /// Tolerance on the constraint violation, of the scaled NLP and in the
+    /// user's units both (default 1e-6).
     pub constr_tol: f64,
     /// Iteration limit (default 300).
     pub max_iter: usize,

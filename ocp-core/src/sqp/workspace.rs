@@ -52,6 +52,15 @@ pub(super) struct Workspace<'a> {
     pub elastic_streak: usize,
     acceptable: usize,
     pub infeasible_steps: usize,
+    /// Plain QPs in a row found inconsistent, and the plain QPs skipped
+    /// since the last one tried.
+    pub inconsistent_run: usize,
+    pub plain_skipped: usize,
+    /// The violation an elastic run last cut by [`STALL_DECREASE`], and the
+    /// elastic steps since.
+    ///
+    /// [`STALL_DECREASE`]: super::elastic::STALL_DECREASE
+    pub stall: (f64, usize),
     /// (violation, objective) pairs no trial point may be dominated by.
     pub filter: Vec<(f64, f64)>,
     pub restoring: bool,
@@ -191,6 +200,9 @@ impl<'a> Workspace<'a> {
             elastic_streak: 0,
             acceptable: 0,
             infeasible_steps: 0,
+            inconsistent_run: 0,
+            plain_skipped: 0,
+            stall: (f64::INFINITY, 0),
             filter: vec![],
             restoring: false,
             mu: 10.0,
@@ -268,7 +280,11 @@ impl<'a> Workspace<'a> {
     /// `acceptable_iter` iterations in a row, the iteration or time limit.
     pub fn stop_test(&mut self, k: &Kkt, iter: usize) -> Result<(), Stop> {
         let s = self.settings;
-        if k.pr <= s.constr_tol && k.du <= s.tol && k.comp <= s.tol {
+        if k.pr <= s.constr_tol
+            && k.du <= s.tol
+            && k.comp <= s.tol
+            && self.unscaled_violation() <= s.constr_tol
+        {
             return Err(self.stop_here(SqpStatus::Solved));
         }
         if self.near(k) {
@@ -286,6 +302,24 @@ impl<'a> Workspace<'a> {
             return Err(self.stop_best(SqpStatus::TimeLimit, None));
         }
         Ok(())
+    }
+
+    /// The largest constraint violation at the current point in the
+    /// user's units (the NLP's row scaling undone).
+    fn unscaled_violation(&self) -> f64 {
+        let Some(scales) = self.nlp.constraint_scales() else {
+            return violation(&self.cur.c, &self.cl, &self.cu).1;
+        };
+        (0..self.m)
+            .map(|i| {
+                let v = (self.cl[i] - self.cur.c[i]).max(self.cur.c[i] - self.cu[i]);
+                if scales[i] > 0.0 {
+                    v.max(0.0) / scales[i]
+                } else {
+                    v.max(0.0)
+                }
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Ends the solve at the current point with `status`.
@@ -468,6 +502,7 @@ fn empty_result() -> SqpResult {
         complementarity: 0.0,
         seconds: 0.0,
         worst_constraints: vec![],
+        blocking: vec![],
         message: None,
         saddle: None,
         elastic_restart: false,

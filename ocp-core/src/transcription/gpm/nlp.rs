@@ -32,6 +32,9 @@ impl Nlp for Gpm<'_> {
         }
         Ok(())
     }
+    fn constraint_scales(&self) -> Option<&[f64]> {
+        Some(&self.row_scale)
+    }
     fn jacobian_structure(&self) -> &[(usize, usize)] {
         &self.jac_structure
     }
@@ -110,11 +113,15 @@ impl Nlp for Gpm<'_> {
                 interval,
                 component,
             }) => {
-                format!(
-                    "end of interval {} for {}",
-                    interval + 1,
-                    info.states[component].name
-                )
+                let name = &info.states[component].name;
+                if interval + 1 == self.mesh.intervals.len() {
+                    format!(
+                        "{name}(tf) from the dynamics (end of interval {})",
+                        interval + 1
+                    )
+                } else {
+                    format!("end of interval {} for {name}", interval + 1)
+                }
             }
             Some(RowLocation::Integral(j)) => format!("integral {}", info.integrals[j]),
             Some(RowLocation::Boundary(b)) => info.boundary[b].name.clone(),
@@ -132,6 +139,11 @@ impl Nlp for Gpm<'_> {
     fn variable_name(&self, j: usize) -> String {
         let info = self.model.info();
         match self.layout.locate_var(j) {
+            Some(VarLocation::State {
+                interval: 0,
+                node: 0,
+                component,
+            }) => format!("{}(t0)", info.states[component].name),
             Some(VarLocation::State {
                 interval,
                 node,
