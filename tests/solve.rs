@@ -548,6 +548,60 @@ fn an_unscaled_large_state_gets_a_note() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A control scaled by bounds far wider than what its path constraints
+/// allow (u in [-1000, 1000] with |u| <= 1) gets a note naming it when the
+/// solve does not succeed (here stopped after one iteration, at values no
+/// larger than 1); with `scale 1`, or with the bounds that fit, none.
+#[test]
+fn a_control_scaled_by_loose_bounds_gets_a_note_when_the_solve_fails() {
+    let dir = scratch_dir("loose");
+    let text = |u_decl: &str| {
+        format!(
+            "time t in [0, 1];\nstates {{ x; }}\ncontrols {{ {u_decl} }}\n\
+             dynamics {{ der(x) = u; }}\npath {{ up: u <= 1; down: u >= -1; }}\n\
+             initial {{ x = 0; }}\nfinal {{ x = 0.5; }}\nminimize integral(u^2);\n"
+        )
+    };
+    let notes_of = |name: &str, decl: &str| {
+        let f = dir.join(name);
+        std::fs::write(&f, text(decl)).unwrap();
+        let args = [
+            f.to_str().unwrap(),
+            "--solver",
+            "max_iter=1",
+            "--json",
+            "--quiet",
+        ];
+        let (code, out, err) = ocp(&[&["solve"][..], &args[..]].concat());
+        assert_eq!(code, 3, "{out}\n{err}");
+        let j: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        assert_eq!(j["status"], "MaxIterations", "{j}");
+        j["notes"].as_array().cloned().unwrap_or_default()
+    };
+    let notes = notes_of("loose.ocp", "u in [-1000, 1000];");
+    assert!(
+        notes
+            .iter()
+            .filter_map(|n| n.as_str())
+            .any(|n| n.starts_with("'u' is scaled by 1.000e3") && n.contains("[-1000, 1000]")),
+        "{notes:?}"
+    );
+    for (name, decl) in [
+        ("scaled.ocp", "u in [-1000, 1000] scale 1;"),
+        ("fit.ocp", "u in [-1, 1];"),
+    ] {
+        let notes = notes_of(name, decl);
+        assert!(
+            !notes
+                .iter()
+                .filter_map(|n| n.as_str())
+                .any(|n| n.starts_with("'u'")),
+            "{name}: {notes:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// The seeded heading is continuous along the path: from a fixed initial
 /// heading of 3.0 rad, a path heading west crosses atan2's branch cut at
 /// pi, and a heading guess that jumped there by -2 pi made the SQP fly a

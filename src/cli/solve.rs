@@ -336,7 +336,10 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
 /// unscaled (`gpm::variable_scale`: no `scale`, and no finite bounds on
 /// both sides to derive one from) but whose values reach beyond 100. The
 /// SQP works on the unknowns as they are; at that size its steps and
-/// tolerances fit them poorly.
+/// tolerances fit them poorly. And, after a solve that did not succeed, one
+/// scaled by its bounds whose values stay below a hundredth of that scale
+/// (bounds far wider than what other constraints allow): its scaled values
+/// then live in a sliver of their box.
 pub fn scale_notes(
     model: &dyn OcpModel,
     sol: &ocp_core::solve::OcpSolution,
@@ -360,11 +363,22 @@ pub fn scale_notes(
     let controls = controls.map(|(c, v)| (v, largest(|iv| &iv.controls, c)));
     let mut notes = Vec::new();
     for (v, big) in states.chain(controls) {
-        if ocp_core::transcription::gpm::variable_scale(v, scaling).is_none() && big > 100.0 {
+        let scale = ocp_core::transcription::gpm::variable_scale(v, scaling);
+        if scale.is_none() && big > 100.0 {
             notes.push(format!(
                 "'{}' reaches {big:.3e} with no bounds or scale to scale it by: give it `scale {:.0e}` or bounds if the solver struggles",
                 v.name,
                 10f64.powf(big.log10().floor())
+            ));
+        }
+        let from_bounds = scale.filter(|_| v.scale.is_none());
+        if let Some(s) = from_bounds.filter(|s| !sol.status.is_success() && big < 1e-2 * s) {
+            notes.push(format!(
+                "'{}' is scaled by {s:.3e} (its bounds [{}, {}]) but stays within {big:.3e}: bounds that fit the values it can take, or `scale {:.0e}` on it, would scale the problem better",
+                v.name,
+                v.lower,
+                v.upper,
+                10f64.powf(big.max(1e-300).log10().ceil())
             ));
         }
     }
