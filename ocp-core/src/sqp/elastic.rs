@@ -31,7 +31,7 @@ pub const STALL_DECREASE: f64 = 0.01;
 /// again: in a long elastic run each plain try costs a full QP solve to
 /// learn what the last ones said, and trying it every third iteration keeps
 /// the full steps to feasibility once the constraints are consistent.
-const SKIP_PLAIN_AFTER: usize = 2;
+const SKIP_PLAIN_AFTER: usize = 5;
 /// See [`SKIP_PLAIN_AFTER`].
 const SKIP_PLAIN: usize = 2;
 /// The elastic QP: `min q'd + rho (1'v + 1'w)` with `l <= J d + v - w <= u`.
