@@ -72,6 +72,7 @@ impl<'o> Solver<'o> {
         })?;
         let options = SolveOptions::from_settings(&self.settings);
         let run = solve_refined(model, &initial, &options, qp.as_mut(), self.observer)?;
+        let qp_stats = qp.stats();
         let verification = self.verify.then(|| {
             let mut v = verify(model, &run.solution.trajectory, 100);
             if let Some(c) = &run.solution.costates {
@@ -94,6 +95,7 @@ impl<'o> Solver<'o> {
             pso,
             seed_seconds,
             verification,
+            qp_stats,
         })
     }
 }
@@ -113,6 +115,9 @@ pub struct Solution {
     /// Dense-grid margins, re-simulation, ODE error and Hamiltonian
     /// (`None` when the solver's `verify` is off).
     pub verification: Option<VerificationReport>,
+    /// The QP solver's counts over every mesh's solves (factorizations,
+    /// hot starts...; zeros for backends that keep none).
+    pub qp_stats: ocp_core::qp::QpStats,
     statics: Vec<(String, f64)>,
     states: Vec<String>,
     controls: Vec<String>,

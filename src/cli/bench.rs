@@ -61,14 +61,26 @@ pub fn run(args: &mut Args) -> Result<i32> {
         opts.qp.name()
     );
     println!(
-        "{:<8} {:>12} {:>18} {:>6} {:>9} {:>9} {:>9}",
-        "guess", "objective", "status", "iter", "seed s", "solve s", "total s"
+        "{:<8} {:>12} {:>18} {:>6} {:>9} {:>9} {:>9} {:>6} {:>6} {:>6} {:>7} {:>8}",
+        "guess",
+        "objective",
+        "status",
+        "iter",
+        "seed s",
+        "solve s",
+        "total s",
+        "QPs",
+        "fact",
+        "schur",
+        "handed",
+        "ms/iter"
     );
     let mut totals = Vec::new();
     for (name, g) in &guesses {
         let (mut obj, mut it, mut seed, mut sol_t, mut tot) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut status = String::new();
+        let mut stats = ocp_core::qp::QpStats::default();
         for _ in 0..repeat.max(1) {
             let t0 = Instant::now();
             let solution = seed_and_solve(model, &opts, g, &quiet, false)?;
@@ -80,18 +92,26 @@ pub fn run(args: &mut Args) -> Result<i32> {
             sol_t.push(r.total_seconds());
             tot.push(t0.elapsed().as_secs_f64());
             status = s.status.to_string();
+            // the counts are the same each run
+            stats = solution.qp_stats;
         }
         let total = median(tot);
         totals.push(total);
+        let (iters, solve) = (median(it), median(sol_t));
         println!(
-            "{:<8} {:>12.5} {:>18} {:>6.0} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<8} {:>12.5} {:>18} {:>6.0} {:>9.3} {:>9.3} {:>9.3} {:>6} {:>6} {:>6} {:>7} {:>8.1}",
             name,
             median(obj),
             status,
-            median(it),
+            iters,
             median(seed),
-            median(sol_t),
-            total
+            solve,
+            total,
+            stats.solves,
+            stats.factorizations,
+            stats.schur_updates,
+            stats.fallbacks,
+            1e3 * solve / iters.max(1.0)
         );
     }
     if totals.len() == 3 {

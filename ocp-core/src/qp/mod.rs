@@ -19,7 +19,7 @@ mod kkt;
 mod osqp;
 mod scaling;
 
-pub use self::active_set::{ActiveSetQp, ActiveSetStats};
+pub use self::active_set::ActiveSetQp;
 pub use self::clarabel::ClarabelQp;
 pub use self::ipm::IpmQp;
 #[cfg(feature = "osqp")]
@@ -136,6 +136,40 @@ impl QpSolution {
 pub trait QpSolver {
     fn name(&self) -> &'static str;
     fn solve(&mut self, qp: &QpData) -> QpSolution;
+    /// Counts over this solver's solves so far, for the bench (zeros for
+    /// the backends that keep none).
+    fn stats(&self) -> QpStats {
+        QpStats::default()
+    }
+}
+
+/// Counts over the solves of one QP solver, for the bench.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct QpStats {
+    pub solves: usize,
+    /// Solves started from the previous QP's working set.
+    pub hot_starts: usize,
+    /// Numeric factorizations of a KKT matrix (the interior-point method's:
+    /// one per iteration).
+    pub factorizations: usize,
+    /// Changes of the active-set method's Schur complement (a border
+    /// column added or removed).
+    pub schur_updates: usize,
+    /// Solves the active-set method handed to the interior-point method.
+    pub fallbacks: usize,
+}
+
+impl std::ops::Add for QpStats {
+    type Output = QpStats;
+    fn add(self, o: QpStats) -> QpStats {
+        QpStats {
+            solves: self.solves + o.solves,
+            hot_starts: self.hot_starts + o.hot_starts,
+            factorizations: self.factorizations + o.factorizations,
+            schur_updates: self.schur_updates + o.schur_updates,
+            fallbacks: self.fallbacks + o.fallbacks,
+        }
+    }
 }
 
 /// The available backends by name: `ipm` (the default: our interior-point

@@ -23,7 +23,7 @@ mod kkt;
 
 use super::kkt::Kind;
 use super::scaling::Scaling;
-use super::{IpmQp, QpData, QpSolution, QpSolver, QpStatus};
+use super::{IpmQp, QpData, QpSolution, QpSolver, QpStats, QpStatus};
 use crate::sparse::{norm_inf, Csc};
 
 /// A constraint of the QP: a row of `A` or a variable's bounds.
@@ -162,21 +162,6 @@ fn p_diagonal(p: &Csc) -> Vec<f64> {
     d
 }
 
-/// Counts over the solves of one [`ActiveSetQp`], for the bench.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ActiveSetStats {
-    pub solves: usize,
-    /// Solves started from the previous QP's working set.
-    pub hot_starts: usize,
-    /// Numeric factorizations of the KKT matrix (in the solves this
-    /// method finished; so are the Schur updates).
-    pub factorizations: usize,
-    /// Changes of the Schur complement (a border column added or removed).
-    pub schur_updates: usize,
-    /// Solves handed to the interior-point backend.
-    pub fallbacks: usize,
-}
-
 /// One QP shape (dimensions, sparsity patterns, kinds of rows): its base
 /// factorizations and the working set its last QP ended with.
 struct Slot {
@@ -218,7 +203,8 @@ pub struct ActiveSetQp {
     cache: Vec<Slot>,
     /// Solves the QPs this method gives up on.
     pub fallback: IpmQp,
-    pub stats: ActiveSetStats,
+    /// Counts over this method's own solves (the fallback keeps its own).
+    pub stats: QpStats,
 }
 
 impl Default for ActiveSetQp {
@@ -228,7 +214,7 @@ impl Default for ActiveSetQp {
             max_iter: 50,
             cache: Vec::new(),
             fallback: IpmQp::default(),
-            stats: ActiveSetStats::default(),
+            stats: QpStats::default(),
         }
     }
 }
@@ -328,6 +314,12 @@ impl ActiveSetQp {
 impl QpSolver for ActiveSetQp {
     fn name(&self) -> &'static str {
         "active_set"
+    }
+
+    fn stats(&self) -> QpStats {
+        let ipm = self.fallback.stats();
+        // the handed-on solves are counted once, as this method's
+        QpStats { solves: 0, ..ipm } + self.stats
     }
 
     fn solve(&mut self, qp: &QpData) -> QpSolution {

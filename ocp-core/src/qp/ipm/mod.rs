@@ -28,7 +28,7 @@ mod iteration;
 
 use super::kkt::{Kind, Pattern};
 use super::scaling::Scaling;
-use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStatus};
+use super::{ClarabelQp, QpData, QpSolution, QpSolver, QpStats, QpStatus};
 use crate::sparse::{norm_inf, Csc};
 use iteration::run;
 
@@ -40,6 +40,7 @@ pub struct IpmQp {
     cache: Vec<Pattern>,
     /// Solves the QPs this method does not.
     pub fallback: ClarabelQp,
+    stats: QpStats,
 }
 
 impl Default for IpmQp {
@@ -49,6 +50,7 @@ impl Default for IpmQp {
             max_iter: 100,
             cache: Vec::new(),
             fallback: ClarabelQp::default(),
+            stats: QpStats::default(),
         }
     }
 }
@@ -61,6 +63,7 @@ impl Clone for IpmQp {
             max_iter: self.max_iter,
             cache: Vec::new(),
             fallback: self.fallback.clone(),
+            stats: QpStats::default(),
         }
     }
 }
@@ -82,6 +85,10 @@ const CACHE: usize = 3;
 impl QpSolver for IpmQp {
     fn name(&self) -> &'static str {
         "ipm"
+    }
+
+    fn stats(&self) -> QpStats {
+        self.stats
     }
 
     fn solve(&mut self, qp: &QpData) -> QpSolution {
@@ -130,6 +137,9 @@ impl IpmQp {
         let scaled = sc.apply(qp);
         let mut sol = run(&mut self.cache[slot], &scaled.data(), tol, max_iter);
         sc.unscale(&mut sol);
+        // each iteration factors the Newton matrix once
+        self.stats.solves += 1;
+        self.stats.factorizations += sol.iterations;
         sol
     }
 }
