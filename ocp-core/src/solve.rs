@@ -107,7 +107,7 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
             let v = ((cl[i] / s - c[i]).max(c[i] - cu[i] / s)).max(0.0);
             if v > worst {
                 worst = v;
-                at = Some(gpm.constraint_name(i));
+                at = Some(gpm.constraint_name_at(i, &r.x));
             }
         }
     }

@@ -64,6 +64,12 @@ pub trait Nlp {
     fn constraint_name(&self, i: usize) -> String {
         format!("c[{i}]")
     }
+    /// [`Nlp::constraint_name`] at the point `x`, where the NLP can say
+    /// more there (a transcription: the time of the row's node).
+    fn constraint_name_at(&self, i: usize, x: &[f64]) -> String {
+        let _ = x;
+        self.constraint_name(i)
+    }
     fn variable_name(&self, j: usize) -> String {
         format!("x[{j}]")
     }

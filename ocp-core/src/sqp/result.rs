@@ -82,7 +82,7 @@ pub(super) fn finish(
         r.worst_constraints = v
             .iter()
             .take(5)
-            .map(|&(i, x)| (nlp.constraint_name(i), x))
+            .map(|&(i, v)| (nlp.constraint_name_at(i, &r.x), v))
             .collect();
     }
     if r.status == SqpStatus::LocallyInfeasible {
@@ -165,7 +165,7 @@ fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])
         let active =
             (near(c[i], cl[i]) && lambda[i] < 0.0) || (near(c[i], cu[i]) && lambda[i] > 0.0);
         if active && !violated(i) && cl[i] != cu[i] {
-            found.push((lambda[i].abs(), nlp.constraint_name(i), ""));
+            found.push((lambda[i].abs(), nlp.constraint_name_at(i, x), ""));
         }
     }
     found.retain(|f| f.0 >= 1e-2 * scale);

@@ -78,55 +78,10 @@ impl Nlp for Gpm<'_> {
         Ok(())
     }
     fn constraint_name(&self, r: usize) -> String {
-        let info = self.model.info();
-        let at = |k: usize, i: usize| -> String {
-            match self.node_of_row(k, i) {
-                Some(nd) => format!(
-                    "interval {} point {} (normalized time {:.4})",
-                    k + 1,
-                    i,
-                    nd.frac
-                ),
-                None => String::new(),
-            }
-        };
-        match self.layout.locate_row(r) {
-            Some(RowLocation::Defect {
-                interval,
-                node,
-                component,
-            }) => {
-                format!(
-                    "defect of {} at {}",
-                    info.states[component].name,
-                    at(interval, node)
-                )
-            }
-            Some(RowLocation::Path {
-                interval,
-                node,
-                index,
-            }) => {
-                format!("{} at {}", info.path[index].name, at(interval, node))
-            }
-            Some(RowLocation::Quadrature {
-                interval,
-                component,
-            }) => {
-                let name = &info.states[component].name;
-                if interval + 1 == self.mesh.intervals.len() {
-                    format!(
-                        "{name}(tf) from the dynamics (end of interval {})",
-                        interval + 1
-                    )
-                } else {
-                    format!("end of interval {} for {name}", interval + 1)
-                }
-            }
-            Some(RowLocation::Integral(j)) => format!("integral {}", info.integrals[j]),
-            Some(RowLocation::Boundary(b)) => info.boundary[b].name.clone(),
-            None => format!("row {r}"),
-        }
+        self.row_name(r, None)
+    }
+    fn constraint_name_at(&self, r: usize, x: &[f64]) -> String {
+        self.row_name(r, Some(&self.unscale(x)))
     }
     fn objective_display(&self, f: f64) -> f64 {
         let v = f / self.obj_scale;
@@ -172,6 +127,68 @@ impl Nlp for Gpm<'_> {
             Some(VarLocation::Static(m)) => info.statics[m].name.clone(),
             Some(VarLocation::Integral(q)) => format!("integral {}", info.integrals[q]),
             None => format!("x[{j}]"),
+        }
+    }
+}
+
+impl Gpm<'_> {
+    /// Constraint `r`'s name; with the unscaled point `x`, its node's time
+    /// (else the node's normalized time).
+    fn row_name(&self, r: usize, x: Option<&[f64]>) -> String {
+        let info = self.model.info();
+        let at = |k: usize, i: usize| -> String {
+            match (self.node_of_row(k, i), x) {
+                (Some(nd), Some(x)) => format!(
+                    "interval {} point {} (t = {:.4})",
+                    k + 1,
+                    i,
+                    self.time_at(x, nd.frac)
+                ),
+                (Some(nd), None) => format!(
+                    "interval {} point {} (normalized time {:.4})",
+                    k + 1,
+                    i,
+                    nd.frac
+                ),
+                (None, _) => String::new(),
+            }
+        };
+        match self.layout.locate_row(r) {
+            Some(RowLocation::Defect {
+                interval,
+                node,
+                component,
+            }) => {
+                format!(
+                    "defect of {} at {}",
+                    info.states[component].name,
+                    at(interval, node)
+                )
+            }
+            Some(RowLocation::Path {
+                interval,
+                node,
+                index,
+            }) => {
+                format!("{} at {}", info.path[index].name, at(interval, node))
+            }
+            Some(RowLocation::Quadrature {
+                interval,
+                component,
+            }) => {
+                let name = &info.states[component].name;
+                if interval + 1 == self.mesh.intervals.len() {
+                    format!(
+                        "{name}(tf) from the dynamics (end of interval {})",
+                        interval + 1
+                    )
+                } else {
+                    format!("end of interval {} for {name}", interval + 1)
+                }
+            }
+            Some(RowLocation::Integral(j)) => format!("integral {}", info.integrals[j]),
+            Some(RowLocation::Boundary(b)) => info.boundary[b].name.clone(),
+            None => format!("row {r}"),
         }
     }
 }
