@@ -72,6 +72,11 @@ struct Residuals {
 /// Regularization of K's equality block and of its primal diagonal.
 const EPS_EQ: f64 = 1e-8;
 const EPS_PRIMAL: f64 = 1e-11;
+/// Larger primal regularizations tried, in turn, when the factorization
+/// of the Newton matrix fails (a nearly singular late iterate of an LP-like
+/// QP, such as the elastic QP at a large penalty); the refinement against
+/// the exact matrix takes the difference out of the directions.
+const EPS_RETRY: [f64; 2] = [1e-8, 1e-6];
 
 impl<'q> Sides<'q> {
     fn new(pat: &Pattern, qp: &'q QpData<'q>) -> Sides<'q> {
@@ -241,13 +246,15 @@ impl<'q> Sides<'q> {
         }
     }
 
-    /// Fills and factors the Newton matrix at `(s, z)` (regularized; the
+    /// Fills and factors the Newton matrix at `(s, z)` (regularized by
+    /// `eps_primal` on the variables and `EPS_EQ` on the equalities; the
     /// exact one into `k_exact` for refinement); the rows' `z/s` sums, or
     /// `None` when the factorization fails.
     fn newton_matrix(
         &self,
         pat: &mut Pattern,
         (s, z): (&[f64], &[f64]),
+        eps_primal: f64,
         k_reg: &mut Csc,
         k_exact: &mut Csc,
     ) -> Option<Vec<f64>> {
@@ -270,7 +277,7 @@ impl<'q> Sides<'q> {
                 Kind::Free => {}
             }
         }
-        let dx_reg: Vec<f64> = dx.iter().map(|v| v + EPS_PRIMAL).collect();
+        let dx_reg: Vec<f64> = dx.iter().map(|v| v + eps_primal).collect();
         let dr_reg: Vec<f64> = dr.iter().map(|v| v - EPS_EQ).collect();
         pat.fill(qp, &dx_reg, &dr_reg, k_reg);
         // refinement against the matrix without the regularization
@@ -454,7 +461,14 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
             y = best.3.clone();
             break;
         }
-        let Some(wr) = sd.newton_matrix(pat, (&s, &z), &mut k_reg, &mut k_exact) else {
+        let mut wr = sd.newton_matrix(pat, (&s, &z), EPS_PRIMAL, &mut k_reg, &mut k_exact);
+        for eps in EPS_RETRY {
+            if wr.is_some() {
+                break;
+            }
+            wr = sd.newton_matrix(pat, (&s, &z), eps, &mut k_reg, &mut k_exact);
+        }
+        let Some(wr) = wr else {
             status = QpStatus::Failed;
             break;
         };
