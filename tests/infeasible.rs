@@ -85,16 +85,25 @@ fn the_base_scene_is_feasible() {
 }
 
 /// The target (10, 10) inside the disc around (10, 10.5): the path
-/// constraint is violated near the end, and the fixed final position
-/// holds the violation up.
+/// constraint is violated near the end (named with its node's time, within
+/// the horizon), and the fixed final position holds the violation up.
 #[test]
 fn a_target_inside_an_obstacle_is_locally_infeasible() {
-    assert_infeasible(
-        "in-obstacle",
-        &scene(10.0, 10.5, 100.0, 10.0, ""),
-        &["clear"],
-        &["y(tf) (fixed)"],
-    );
+    let text = scene(10.0, 10.5, 100.0, 10.0, "");
+    assert_infeasible("in-obstacle", &text, &["clear"], &["y(tf) (fixed)"]);
+    let (_, j, _) = solve("in-obstacle-time", &text);
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    let clear = list(&j, "violated");
+    let t: f64 = clear
+        .iter()
+        .find_map(|v| {
+            v.strip_prefix("clear at interval 1 point ")?
+                .split("(t = ")
+                .nth(1)
+        })
+        .and_then(|rest| rest.trim_end_matches(')').parse().ok())
+        .unwrap_or_else(|| panic!("no time in {clear:?}"));
+    assert!(t > 0.0 && t < tf, "t = {t}, tf = {tf}");
 }
 
 /// `tf` at most 4 s when each axis needs 2 sqrt(10) = 6.32 s: the final

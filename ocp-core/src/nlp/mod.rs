@@ -73,6 +73,12 @@ pub trait Nlp {
     fn variable_name(&self, j: usize) -> String {
         format!("x[{j}]")
     }
+    /// [`Nlp::variable_name`] at the point `x` (a transcription: with the
+    /// time of the variable's node).
+    fn variable_name_at(&self, j: usize, x: &[f64]) -> String {
+        let _ = x;
+        self.variable_name(j)
+    }
     /// The objective as the user sees it (unscaled, with the user's sign),
     /// for logs.
     fn objective_display(&self, f: f64) -> f64 {

@@ -158,7 +158,7 @@ fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])
             None
         };
         if let Some(side) = side {
-            found.push((r[j].abs(), nlp.variable_name(j), side));
+            found.push((r[j].abs(), nlp.variable_name_at(j, x), side));
         }
     }
     for i in 0..m {

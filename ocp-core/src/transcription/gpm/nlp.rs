@@ -83,6 +83,26 @@ impl Nlp for Gpm<'_> {
     fn constraint_name_at(&self, r: usize, x: &[f64]) -> String {
         self.row_name(r, Some(&self.unscale(x)))
     }
+    fn variable_name_at(&self, j: usize, x: &[f64]) -> String {
+        let name = self.variable_name(j);
+        let (k, node) = match self.layout.locate_var(j) {
+            Some(VarLocation::State { interval, node, .. })
+            | Some(VarLocation::Control { interval, node, .. }) => (interval, node),
+            _ => return name,
+        };
+        let frac = if node == 0 {
+            self.mesh.intervals.get(k).map(|iv| iv.start)
+        } else {
+            self.node_of_row(k, node).map(|nd| nd.frac)
+        };
+        match frac {
+            // the initial state is named `(t0)` already
+            Some(f) if k > 0 || node > 0 => {
+                format!("{name} (t = {:.4})", self.time_at(&self.unscale(x), f))
+            }
+            _ => name,
+        }
+    }
     fn objective_display(&self, f: f64) -> f64 {
         let v = f / self.obj_scale;
         if self.model.info().sense == crate::problem::Sense::Maximize {
