@@ -550,8 +550,8 @@ fn an_unscaled_large_state_gets_a_note() {
 
 /// A control scaled by bounds far wider than what its path constraints
 /// allow (u in [-1000, 1000] with |u| <= 1) gets a note naming it when the
-/// solve does not succeed (here stopped after one iteration, at values no
-/// larger than 1); with `scale 1`, or with the bounds that fit, none.
+/// solve does not succeed (here stopped by `max_iter = 1`); with
+/// `scale 1`, or with the bounds that fit, none.
 #[test]
 fn a_control_scaled_by_loose_bounds_gets_a_note_when_the_solve_fails() {
     let dir = scratch_dir("loose");

@@ -92,7 +92,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
             sol_t.push(r.total_seconds());
             tot.push(t0.elapsed().as_secs_f64());
             status = s.status.to_string();
-            // the counts are the same each run
+            // the counts depend on the model and settings, not on the run
             stats = solution.qp_stats;
         }
         let total = median(tot);

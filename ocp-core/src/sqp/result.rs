@@ -72,7 +72,8 @@ pub(super) fn finish(
     log: &Log,
 ) -> SqpResult {
     let mut c = vec![0.0; nlp.m()];
-    if nlp.constraints(&r.x, &mut c).is_ok() {
+    let evaluated = nlp.constraints(&r.x, &mut c).is_ok();
+    if evaluated {
         let mut v: Vec<(usize, f64)> = (0..c.len())
             .map(|i| (i, (cl[i] - c[i]).max(c[i] - cu[i]).max(0.0)))
             .filter(|(_, v)| *v > 0.0)
@@ -85,8 +86,8 @@ pub(super) fn finish(
             .map(|&(i, v)| (nlp.constraint_name_at(i, &r.x), v))
             .collect();
     }
-    if r.status == SqpStatus::LocallyInfeasible {
-        r.blocking = blocking(nlp, &r.x, &r.lambda, (cl, cu));
+    if r.status == SqpStatus::LocallyInfeasible && evaluated {
+        r.blocking = blocking(nlp, &r.x, &c, &r.lambda, (cl, cu));
     }
     log.line(&format!(
         "SQP: {} ({}) after {} iterations, {:.3} s",
@@ -119,14 +120,18 @@ const BLOCKING: usize = 6;
 /// the gradient the violation would follow, and a bound it pushes against,
 /// or a satisfied row with a multiplier at least 1% of the violated rows'
 /// largest, blocks it. Repeats of a name at other points are counted, not
-/// listed.
-fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])) -> Vec<String> {
+/// listed. `c` holds the constraints at `x`.
+fn blocking(
+    nlp: &dyn Nlp,
+    x: &[f64],
+    c: &[f64],
+    lambda: &[f64],
+    (cl, cu): (&[f64], &[f64]),
+) -> Vec<String> {
     let (n, m) = (nlp.n(), nlp.m());
-    let mut c = vec![0.0; m];
     let structure = nlp.jacobian_structure();
     let mut jv = vec![0.0; structure.len()];
-    if lambda.len() != m || nlp.constraints(x, &mut c).is_err() || nlp.jacobian(x, &mut jv).is_err()
-    {
+    if lambda.len() != m || nlp.jacobian(x, &mut jv).is_err() {
         return vec![];
     }
     let near = |a: f64, b: f64| b.is_finite() && (a - b).abs() <= 1e-6 * (1.0 + b.abs());
@@ -145,8 +150,8 @@ fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])
         r[j] += v * lambda[i];
     }
     let (xl, xu) = nlp.variable_bounds();
-    // (strength, name, side)
-    let mut found: Vec<(f64, String, &str)> = Vec::new();
+    // (strength, variable (true) or row, index, side); named once filtered
+    let mut found: Vec<(f64, bool, usize, &str)> = Vec::new();
     for j in 0..n {
         let side = if near(xl[j], xu[j]) {
             Some("fixed")
@@ -158,21 +163,26 @@ fn blocking(nlp: &dyn Nlp, x: &[f64], lambda: &[f64], (cl, cu): (&[f64], &[f64])
             None
         };
         if let Some(side) = side {
-            found.push((r[j].abs(), nlp.variable_name_at(j, x), side));
+            found.push((r[j].abs(), true, j, side));
         }
     }
     for i in 0..m {
         let active =
             (near(c[i], cl[i]) && lambda[i] < 0.0) || (near(c[i], cu[i]) && lambda[i] > 0.0);
         if active && !violated(i) && cl[i] != cu[i] {
-            found.push((lambda[i].abs(), nlp.constraint_name_at(i, x), ""));
+            found.push((lambda[i].abs(), false, i, ""));
         }
     }
     found.retain(|f| f.0 >= 1e-2 * scale);
     found.sort_by(|a, b| b.0.total_cmp(&a.0));
     // one entry per name and side: the name is what comes before " at "
     let mut groups: Vec<(String, String, usize)> = Vec::new();
-    for (_, name, side) in found {
+    for (_, var, k, side) in found {
+        let name = if var {
+            nlp.variable_name_at(k, x)
+        } else {
+            nlp.constraint_name_at(k, x)
+        };
         let key = format!("{} {side}", name.split(" at ").next().unwrap_or(&name));
         let name = if side.is_empty() {
             name
