@@ -216,3 +216,75 @@ fn derivatives_with_the_control_penalty_match_finite_differences() {
         rust_model::fd_check(&gpm, &x, 2e-6);
     }
 }
+
+/// A mesh of three intervals whose inner breaks are free.
+fn free_break_mesh(points: &[usize]) -> Mesh {
+    let mut mesh = Mesh::try_new(&[0.0, 0.3, 0.55, 1.0], points).unwrap();
+    mesh.intervals[1].free_start = true;
+    mesh.intervals[2].free_start = true;
+    mesh
+}
+
+#[test]
+fn derivatives_with_free_mesh_breaks_match_finite_differences() {
+    // free tf with free breaks makes the node times and interval scales
+    // bilinear; the time-varying model checks the chain through t too
+    let timed = ocp::dsl::compile_str(
+        "timed.ocp",
+        "problem timed;\n time t in [0, tf];\n variables { tf in [0.5, 5]; }\n \
+         states { x; v; }\n controls { u in [-1, 1]; }\n \
+         dynamics { der(x) = v*cos(t); der(v) = u*t + sin(x*t); }\n \
+         path { lim: x*t + u*u <= 3; }\n \
+         initial { x = 1; v = 0; }\n final { x = 0; }\n \
+         minimize tf + integral(u*u*t);\n",
+        &[],
+    )
+    .unwrap()
+    .model;
+    let auv = model("auv.ocp");
+    let fixed_end = model("bryson_denham.ocp");
+    for (m, points) in [
+        (&timed, [3, 2, 4]),
+        (&auv, [2, 3, 2]),
+        (&fixed_end, [3, 3, 2]),
+    ] {
+        let mut gpm = Gpm::try_new(m, free_break_mesh(&points), &GpmSettings::default()).unwrap();
+        assert_eq!(gpm.n(), gpm.layout.breaks + 2);
+        let x0 = gpm.initial_point(&default_guess(m)).unwrap();
+        // the breaks start where the mesh has them, boxed about them
+        assert_eq!(x0[gpm.layout.breaks..], [0.3, 0.55]);
+        let (xl, xu) = gpm.variable_bounds();
+        let b = gpm.layout.breaks;
+        assert!((xl[b] - (0.3 - 0.45 * 0.3)).abs() < 1e-15);
+        assert!((xu[b + 1] - (0.55 + 0.45 * 0.45)).abs() < 1e-15);
+        gpm.scale_rows_at(&x0);
+        let mut x = random_point(&gpm, 5);
+        x[b] = 0.28;
+        x[b + 1] = 0.61;
+        rust_model::fd_check(&gpm, &x, 2e-6);
+    }
+}
+
+#[test]
+fn a_solution_on_free_breaks_is_read_on_the_mesh_it_solved_for() {
+    let m = model("double_integrator_time.ocp");
+    let gpm = Gpm::try_new(&m, free_break_mesh(&[3, 3, 3]), &GpmSettings::default()).unwrap();
+    let mut x = gpm.initial_point(&default_guess(&m)).unwrap();
+    let b = gpm.layout.breaks;
+    x[b] = 0.25;
+    x[b + 1] = 0.6;
+    let (fixed, xf) = gpm.with_breaks_fixed(&x).unwrap();
+    assert_eq!(fixed.n(), b);
+    let starts: Vec<f64> = fixed.mesh.intervals.iter().map(|iv| iv.start).collect();
+    assert_eq!(starts, [0.0, 0.25, 0.6]);
+    assert!(fixed.mesh.intervals.iter().all(|iv| !iv.free_start));
+    // the same constraints at the same point
+    let (mut c1, mut c2) = (vec![0.0; gpm.m()], vec![0.0; fixed.m()]);
+    gpm.constraints(&x, &mut c1).unwrap();
+    fixed.constraints(&xf, &mut c2).unwrap();
+    assert_eq!(c1, c2);
+    // the solved mesh keeps the breaks free for the next solve
+    let solved = gpm.solved_mesh(&gpm.unscale(&x));
+    assert!(solved.intervals[1].free_start && solved.intervals[2].free_start);
+    assert_eq!(solved.intervals[0].end, 0.25);
+}

@@ -7,7 +7,8 @@
 //! variable per integral. Constraints: for each interval and LG point the
 //! `nx` defects and the path constraints; then per interval the `nx`
 //! quadrature rows tying its end to the next start (the last to `X_f`);
-//! then the integral rows and the boundary constraints.
+//! then the integral rows and the boundary constraints. Last come the free
+//! mesh breaks, one variable per interval whose start is free.
 
 use super::mesh::Mesh;
 
@@ -24,6 +25,10 @@ pub struct Layout {
     pub final_state: usize,
     pub statics: usize,
     pub integrals: usize,
+    /// First free-break variable.
+    pub breaks: usize,
+    /// Per interval, the variable of its start if that is a free break.
+    break_var: Vec<Option<usize>>,
     pub n: usize,
     node_rows: Vec<usize>,
     pub quadrature_rows: usize,
@@ -49,6 +54,8 @@ pub enum VarLocation {
     FinalState(usize),
     Static(usize),
     Integral(usize),
+    /// The free start of this interval.
+    Break(usize),
 }
 
 /// What an NLP constraint row is.
@@ -95,7 +102,19 @@ impl Layout {
         let final_state = v;
         let statics = final_state + nx;
         let integrals = statics + ns;
-        let n = integrals + nq;
+        let breaks = integrals + nq;
+        let mut nb = 0;
+        let break_var = mesh
+            .intervals
+            .iter()
+            .map(|iv| {
+                iv.free_start.then(|| {
+                    nb += 1;
+                    breaks + nb - 1
+                })
+            })
+            .collect();
+        let n = breaks + nb;
         let quadrature_rows = r;
         let integral_rows = quadrature_rows + points.len() * nx;
         let boundary_rows = integral_rows + nq;
@@ -111,6 +130,8 @@ impl Layout {
             final_state,
             statics,
             integrals,
+            breaks,
+            break_var,
             n,
             node_rows,
             quadrature_rows,
@@ -153,6 +174,11 @@ impl Layout {
         self.integrals + j
     }
 
+    /// The variable of interval `k`'s start, if it is a free break.
+    pub fn break_var(&self, k: usize) -> Option<usize> {
+        self.break_var.get(k).copied().flatten()
+    }
+
     pub fn defect_row(&self, k: usize, i: usize, c: usize) -> usize {
         self.node_rows[k] + (i - 1) * (self.nx + self.n_path) + c
     }
@@ -177,6 +203,10 @@ impl Layout {
     pub fn locate_var(&self, v: usize) -> Option<VarLocation> {
         if v >= self.n {
             return None;
+        }
+        if v >= self.breaks {
+            let k = self.break_var.iter().position(|&b| b == Some(v))?;
+            return Some(VarLocation::Break(k));
         }
         if v >= self.integrals {
             return Some(VarLocation::Integral(v - self.integrals));

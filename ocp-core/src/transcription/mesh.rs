@@ -1,6 +1,7 @@
 //! The mesh: the time span split into intervals, each with its own number
 //! of Legendre-Gauss points. Interval ends are fractions of the horizon.
 
+use super::switches::{Structure, Switch, SwitchKind};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,10 +25,26 @@ pub struct MeshInterval {
     /// crossing between the nodes (a back-off comes after one).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub halvings: u32,
+    /// Whether this interval's start is a decision variable of the NLP (a
+    /// free mesh break, placed at a switch of the control) rather than a
+    /// fixed fraction; never on the first interval. `start` is then its
+    /// value: the guess before a solve, the solved value after.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub free_start: bool,
+    /// Per control (empty: none): -1 or 1 when the control is held at its
+    /// lower or upper bound on this interval (a bang arc between switches,
+    /// so that the polynomials cannot trade a bound violation between the
+    /// nodes for a better objective), 0 when it is free.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bang: Vec<i8>,
 }
 
 fn is_zero(v: &u32) -> bool {
     *v == 0
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 /// Halvings of an interval for a crossing between its nodes before its
@@ -69,6 +86,8 @@ pub enum MeshError {
     TooLarge { points: usize },
     #[error("invalid mesh: interval {interval} does not start where the previous ends")]
     Gap { interval: usize },
+    #[error("invalid mesh: the first interval's start (the initial time) cannot be a free break")]
+    FreeFirst,
 }
 
 impl Mesh {
@@ -93,6 +112,8 @@ impl Mesh {
                     backoff: Vec::new(),
                     state_backoff: Vec::new(),
                     halvings: 0,
+                    free_start: false,
+                    bang: Vec::new(),
                 })
                 .collect(),
         }
@@ -133,12 +154,17 @@ impl Mesh {
                     backoff: Vec::new(),
                     state_backoff: Vec::new(),
                     halvings: 0,
+                    free_start: false,
+                    bang: Vec::new(),
                 })
                 .collect(),
         })
     }
 
     pub fn validate(&self) -> Result<(), MeshError> {
+        if self.intervals.first().is_some_and(|iv| iv.free_start) {
+            return Err(MeshError::FreeFirst);
+        }
         let mut breaks = vec![0.0];
         for (i, iv) in self.intervals.iter().enumerate() {
             if (iv.start - breaks[i]).abs() > 1e-15 {
@@ -153,6 +179,48 @@ impl Mesh {
     /// Total number of collocation points.
     pub fn total_points(&self) -> usize {
         self.intervals.iter().map(|i| i.points).sum()
+    }
+
+    /// Whether an interval holds a control at a bound.
+    pub fn holds_controls(&self) -> bool {
+        self.intervals
+            .iter()
+            .any(|iv| iv.bang.iter().any(|&b| b != 0))
+    }
+
+    /// The same intervals with every control free and every break fixed.
+    pub fn without_holds(&self) -> Mesh {
+        let mut m = self.clone();
+        for iv in &mut m.intervals {
+            iv.bang.clear();
+            iv.free_start = false;
+        }
+        m
+    }
+
+    /// The solved switches: `(control, fraction of the horizon, from, to)`
+    /// at each free break where a control held at one bound before it is
+    /// held at the other after it (`from`, `to` as in
+    /// [`MeshInterval::bang`]).
+    pub fn switch_times(&self) -> Vec<(usize, f64, i8, i8)> {
+        let mut out = Vec::new();
+        for w in self.intervals.windows(2) {
+            if !w[1].free_start {
+                continue;
+            }
+            for (c, (&a, &b)) in w[0].bang.iter().zip(&w[1].bang).enumerate() {
+                if a * b == -1 {
+                    out.push((c, w[1].start, a, b));
+                }
+            }
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        out
+    }
+
+    /// Number of free breaks.
+    pub fn free_breaks(&self) -> usize {
+        self.intervals.iter().filter(|iv| iv.free_start).count()
     }
 }
 
@@ -172,6 +240,14 @@ pub struct RefineSettings {
     pub margin_tol: f64,
     /// No mesh is made with more points than this.
     pub max_total_points: usize,
+    /// Put a free break at each switch of a control found on a solution
+    /// before refining by the error estimates (`switches`).
+    #[serde(default = "yes")]
+    pub switches: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for RefineSettings {
@@ -183,6 +259,7 @@ impl Default for RefineSettings {
             max_points: 12,
             margin_tol: 1e-6,
             max_total_points: 2000,
+            switches: true,
         }
     }
 }
@@ -266,6 +343,9 @@ impl Mesh {
                             backoff: iv.backoff.clone(),
                             state_backoff: iv.state_backoff.clone(),
                             halvings,
+                            // a split keeps the break it starts at
+                            free_start: p == 0 && iv.free_start,
+                            bang: iv.bang.clone(),
                         });
                     }
                 };
@@ -311,6 +391,101 @@ impl Mesh {
             return Err(RefineStop::TooManyPoints);
         }
         Ok(mesh)
+    }
+}
+
+impl Mesh {
+    /// The mesh with a free break at each jump from one bound to the other
+    /// of a control that is bang-bang throughout (a control with interior
+    /// arcs is left to [`Mesh::refine`]: the objective hardly depends on
+    /// where its arcs end, and the SQP creeps there): a break already
+    /// between the two nodes on either side of a jump is made free, else a
+    /// new free break splits the interval at the jump's estimate (jumps of
+    /// several controls between the same nodes share one, at their mean).
+    /// Each piece keeps its share of the interval's points, at least
+    /// `min_points`. A free break with no jump left at it is fixed where it
+    /// is. Every interval's controls are then held as
+    /// [`Structure::held`] says (see [`MeshInterval::bang`]). `None` when
+    /// that changes nothing.
+    pub fn with_switches(&self, structure: &Structure, min_points: usize) -> Option<Mesh> {
+        let mut mesh = self.clone();
+        let mut changed = false;
+        let mut jumps: Vec<&Switch> = structure
+            .switches
+            .iter()
+            .filter(|s| s.kind == SwitchKind::Bang && structure.bang_bang(s.control))
+            .filter(|s| s.bracket.0 < s.bracket.1 && s.frac > 0.0 && s.frac < 1.0)
+            .collect();
+        jumps.sort_by(|a, b| a.frac.total_cmp(&b.frac));
+        for iv in &mut mesh.intervals[1..] {
+            let at_jump = jumps
+                .iter()
+                .any(|s| iv.start >= s.bracket.0 && iv.start <= s.bracket.1);
+            changed |= iv.free_start != at_jump;
+            iv.free_start = at_jump;
+        }
+        // new breaks as (estimate sum, count, bracket)
+        let mut new: Vec<(f64, usize, (f64, f64))> = Vec::new();
+        for sw in jumps {
+            let (lo, hi) = sw.bracket;
+            if mesh.intervals[1..]
+                .iter()
+                .any(|iv| iv.start >= lo && iv.start <= hi)
+            {
+                continue;
+            }
+            match new.last_mut() {
+                Some((sum, n, b)) if lo < b.1 => {
+                    *sum += sw.frac;
+                    *n += 1;
+                    *b = (b.0.max(lo), b.1.min(hi));
+                }
+                _ => new.push((sw.frac, 1, (lo, hi))),
+            }
+        }
+        let cuts: Vec<f64> = new.iter().map(|(s, n, _)| s / *n as f64).collect();
+        let mut out = Vec::with_capacity(mesh.intervals.len() + cuts.len());
+        for iv in &mesh.intervals {
+            let inside: Vec<f64> = cuts
+                .iter()
+                .copied()
+                .filter(|&c| c > iv.start && c < iv.end)
+                .collect();
+            if inside.is_empty() {
+                out.push(iv.clone());
+                continue;
+            }
+            let len = iv.end - iv.start;
+            let ends: Vec<f64> = std::iter::once(iv.start)
+                .chain(inside.iter().copied())
+                .chain(std::iter::once(iv.end))
+                .collect();
+            for (p, w) in ends.windows(2).enumerate() {
+                let share = (iv.points as f64 * (w[1] - w[0]) / len).ceil() as usize;
+                out.push(MeshInterval {
+                    start: w[0],
+                    end: w[1],
+                    points: share.max(min_points.max(1)).min(MAX_INTERVAL_POINTS),
+                    free_start: if p == 0 { iv.free_start } else { true },
+                    ..iv.clone()
+                });
+            }
+        }
+        for iv in &mut out {
+            let held = structure.held(iv.start, iv.end);
+            let held = if held.iter().all(|&b| b == 0) {
+                Vec::new()
+            } else {
+                held
+            };
+            changed |= held != iv.bang;
+            iv.bang = held;
+        }
+        if cuts.is_empty() && !changed {
+            return None;
+        }
+        let mesh = Mesh { intervals: out };
+        mesh.validate().ok().map(|_| mesh)
     }
 }
 

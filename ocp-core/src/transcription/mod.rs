@@ -7,7 +7,9 @@ pub mod interpolation;
 pub mod layout;
 pub mod legendre;
 pub mod mesh;
+pub mod switches;
 
 pub use gpm::{Costates, Gpm, GpmSettings, TranscriptionError};
 pub use interpolation::Trajectory;
 pub use mesh::{Mesh, MeshInterval};
+pub use switches::{Switch, SwitchKind};

@@ -11,25 +11,12 @@ impl Gpm<'_> {
         z.extend((0..l.nx).map(|c| x[l.state(nd.k, nd.i, c)]));
         z.extend((0..l.nu).map(|c| x[l.control(nd.k, nd.i, c)]));
         z.extend((0..l.ns).map(|m| x[l.static_var(m)]));
-        let (t0, tf) = self.ends(x);
-        z.push(t0 + (tf - t0) * nd.frac);
+        z.push(self.time_at(x, self.frac_at(x, nd)));
     }
 
     pub(super) fn fill_e(&self, x: &[f64], e: &mut Vec<f64>) {
         e.clear();
         e.extend(endpoint_indices(&self.layout).iter().map(|&j| x[j]));
-    }
-
-    /// `d t / d static` at a node.
-    pub(super) fn t_deriv(&self, nd: &Node) -> Vec<(usize, f64)> {
-        let mut v = Vec::new();
-        if let Some(m) = self.time.tf_static {
-            v.push((m, nd.frac));
-        }
-        if let Some(m) = self.time.t0_static {
-            v.push((m, 1.0 - nd.frac));
-        }
-        v
     }
 
     pub(super) fn eval_point(&self, x: &[f64], nd: &Node, w: &mut Work) -> Result<(), EvalError> {
@@ -73,19 +60,21 @@ impl Gpm<'_> {
         for nd in &self.nodes {
             self.eval_point(x, nd, &mut w)?;
             let iv = &self.intervals[nd.k];
+            let (a, b) = self.span(x, nd.k);
+            let scale = alpha * (b - a);
             let drow = &iv.d[nd.i - 1];
             for s in 0..l.nx {
                 let dx: f64 = (0..=iv.tau.len())
                     .map(|j| drow[j] * x[l.state(nd.k, j, s)])
                     .sum();
-                c[l.defect_row(nd.k, nd.i, s)] = dx - alpha * iv.rho * w.out[s];
-                c[l.quadrature_row(nd.k, s)] -= alpha * nd.wq * w.out[s];
+                c[l.defect_row(nd.k, nd.i, s)] = dx - scale * w.out[s];
+                c[l.quadrature_row(nd.k, s)] -= scale * nd.w * w.out[s];
             }
             for p in 0..l.n_path {
                 c[l.path_row(nd.k, nd.i, p)] = w.out[l.nx + p];
             }
             for j in 0..l.nq {
-                c[l.integral_row(j)] -= alpha * nd.wq * w.out[l.nx + l.n_path + j];
+                c[l.integral_row(j)] -= scale * nd.w * w.out[l.nx + l.n_path + j];
             }
         }
         for k in 0..l.intervals() {
@@ -144,7 +133,8 @@ impl Gpm<'_> {
         })
     }
 
-    /// Emits d(coef * [alpha] * out_o)/d(node variables) for one output.
+    /// Emits d(coef * [A] * out_o)/d(node variables) for one output, `A`
+    /// the node's interval scale when `scaled`.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn emit_output(
         &self,
@@ -153,14 +143,14 @@ impl Gpm<'_> {
         row: usize,
         o: usize,
         coef: f64,
-        alpha: Option<f64>,
+        scaled: bool,
         jv: &[f64],
         out: &[f64],
-        tder: &[(usize, f64)],
+        chain: &Chain,
     ) {
         let l = &self.layout;
         let (nx, nu, ns) = (l.nx, l.nu, l.ns);
-        let a = alpha.unwrap_or(1.0);
+        let a = if scaled { chain.a } else { 1.0 };
         for &(e, zc) in &self.pj_by_out[o] {
             let v = coef * a * jv[e];
             if zc < nx {
@@ -170,14 +160,14 @@ impl Gpm<'_> {
             } else if zc < nx + nu + ns {
                 emit(row, l.static_var(zc - nx - nu), v);
             } else {
-                for &(m, dt) in tder {
-                    emit(row, l.static_var(m), v * dt);
+                for &(var, _, dt, _) in chain.first() {
+                    emit(row, var, v * dt);
                 }
             }
         }
-        if alpha.is_some() {
-            for &(m, da) in &self.time.alpha {
-                emit(row, l.static_var(m), coef * da * out[o]);
+        if scaled {
+            for &(var, _, _, da) in chain.first() {
+                emit(row, var, coef * da * out[o]);
             }
         }
     }
@@ -187,8 +177,6 @@ impl Gpm<'_> {
     /// are summed by the caller).
     pub(super) fn jac_triplets(&self, x: &[f64], emit: &mut dyn FnMut(usize, usize, f64)) {
         let l = &self.layout;
-        let (t0, tf) = self.ends(x);
-        let alpha = 0.5 * (tf - t0);
         let pj = self.model.point_jacobian_pattern();
         let nx = l.nx;
         let (mut out, mut jv) = {
@@ -206,36 +194,27 @@ impl Gpm<'_> {
                 self.model.point_jacobian(&w.z, &mut jv);
             }
             let iv = &self.intervals[nd.k];
-            let tder = self.t_deriv(nd);
+            let ch = self.chain(x, nd);
             let drow = &iv.d[nd.i - 1];
             for s in 0..nx {
                 let row = l.defect_row(nd.k, nd.i, s);
                 for (j, dj) in drow.iter().enumerate() {
                     emit(row, l.state(nd.k, j, s), *dj);
                 }
-                self.emit_output(emit, nd, row, s, -iv.rho, Some(alpha), &jv, &out, &tder);
+                self.emit_output(emit, nd, row, s, -1.0, true, &jv, &out, &ch);
             }
             for p in 0..l.n_path {
                 let row = l.path_row(nd.k, nd.i, p);
-                self.emit_output(emit, nd, row, nx + p, 1.0, None, &jv, &out, &tder);
+                self.emit_output(emit, nd, row, nx + p, 1.0, false, &jv, &out, &ch);
             }
             for s in 0..nx {
                 let row = l.quadrature_row(nd.k, s);
-                self.emit_output(emit, nd, row, s, -nd.wq, Some(alpha), &jv, &out, &tder);
+                self.emit_output(emit, nd, row, s, -nd.w, true, &jv, &out, &ch);
             }
             for j in 0..l.nq {
                 let row = l.integral_row(j);
-                self.emit_output(
-                    emit,
-                    nd,
-                    row,
-                    nx + l.n_path + j,
-                    -nd.wq,
-                    Some(alpha),
-                    &jv,
-                    &out,
-                    &tder,
-                );
+                let o = nx + l.n_path + j;
+                self.emit_output(emit, nd, row, o, -nd.w, true, &jv, &out, &ch);
             }
         }
         {
@@ -291,40 +270,35 @@ impl Gpm<'_> {
     ) -> Result<(), EvalError> {
         let l = &self.layout;
         let (nx, nu, ns, np, nq) = (l.nx, l.nu, l.ns, l.n_path, l.nq);
-        let nv = nx + nu + ns;
-        let (t0, tf) = self.ends(x);
-        let alpha = 0.5 * (tf - t0);
         let mut w = self.work.borrow_mut();
         let ph = self.model.point_hessian_pattern();
         let pj = self.model.point_jacobian_pattern();
         let n_out = nx + np + nq;
-        // alpha as a function of the node variables
-        let mut alpha_v = vec![0.0; nv];
-        for &(m, da) in &self.time.alpha {
-            alpha_v[nx + nu + m] += da;
-        }
+        let t_col = nx + nu + ns;
         let mut omega = vec![0.0; n_out];
         let mut hz = std::mem::take(&mut w.hz);
         let mut weights = std::mem::take(&mut w.weights);
         let mut jv = std::mem::take(&mut w.jac);
         for (el, nd) in self.nodes.iter().enumerate() {
             self.eval_point(x, nd, &mut w)?;
-            let iv = &self.intervals[nd.k];
-            // weights of the alpha-scaled outputs (omega) and of the path outputs
+            let ch = self.chain(x, nd);
+            let nv = self.elements[el].indices.len();
+            // weights of the A-scaled outputs per unit of A (omega) and of
+            // every output (the path outputs unscaled)
             weights.clear();
             weights.resize(n_out, 0.0);
             for s in 0..nx {
-                omega[s] = -iv.rho * lambda[l.defect_row(nd.k, nd.i, s)]
-                    - nd.wq * lambda[l.quadrature_row(nd.k, s)];
-                weights[s] = alpha * omega[s];
+                omega[s] =
+                    -lambda[l.defect_row(nd.k, nd.i, s)] - nd.w * lambda[l.quadrature_row(nd.k, s)];
+                weights[s] = ch.a * omega[s];
             }
             for p in 0..np {
                 omega[nx + p] = 0.0;
                 weights[nx + p] = lambda[l.path_row(nd.k, nd.i, p)];
             }
             for j in 0..nq {
-                omega[nx + np + j] = -nd.wq * lambda[l.integral_row(j)];
-                weights[nx + np + j] = alpha * omega[nx + np + j];
+                omega[nx + np + j] = -nd.w * lambda[l.integral_row(j)];
+                weights[nx + np + j] = ch.a * omega[nx + np + j];
             }
             hz.resize(ph.nnz(), 0.0);
             self.model.point_hessian(&w.z, &weights, &mut hz);
@@ -336,17 +310,19 @@ impl Gpm<'_> {
                     hv[(nx + c) * nv + nx + c] += sigma * p.eps * nd.wq * inv * inv;
                 }
             }
-            let tder = self.t_deriv(nd);
-            // z index -> up to two (v index, coefficient): t depends on t0 and tf
-            let map = |i: usize| -> ([(usize, f64); 2], usize) {
-                if i < nv {
-                    ([(i, 1.0), (0, 0.0)], 1)
+            // z index -> (element index, coefficient) pairs: t depends on the
+            // time variables
+            let mut t_map = [(0, 0.0); MAX_TIME_VARS];
+            for (slot, &(_, local, dt, _)) in t_map.iter_mut().zip(ch.first()) {
+                *slot = (local, dt);
+            }
+            let map = |i: usize| -> ([(usize, f64); MAX_TIME_VARS], usize) {
+                if i < t_col {
+                    let mut one = [(0, 0.0); MAX_TIME_VARS];
+                    one[0] = (i, 1.0);
+                    (one, 1)
                 } else {
-                    let mut a = [(0, 0.0); 2];
-                    for (slot, &(m, d)) in a.iter_mut().zip(&tder) {
-                        *slot = (nx + nu + m, d);
-                    }
-                    (a, tder.len())
+                    (t_map, ch.n1)
                 }
             };
             for (&(i, j), &h) in ph.entries.iter().zip(hz.iter()) {
@@ -362,23 +338,43 @@ impl Gpm<'_> {
                     }
                 }
             }
-            if !self.time.alpha.is_empty() {
-                // gradient of sum omega_o out_o in v (through A)
-                jv.resize(pj.nnz(), 0.0);
-                self.model.point_jacobian(&w.z, &mut jv);
-                let mut g = vec![0.0; nv];
-                for (&(r, c), v) in pj.entries.iter().zip(jv.iter()) {
-                    if omega[r] != 0.0 {
-                        let (mc, nc) = map(c);
-                        for &(a, ca) in &mc[..nc] {
-                            g[a] += omega[r] * ca * v;
-                        }
+            if ch.n1 == 0 {
+                continue;
+            }
+            // the terms of A's and t's derivatives in the time variables
+            jv.resize(pj.nnz(), 0.0);
+            self.model.point_jacobian(&w.z, &mut jv);
+            // g: gradient of sum_o omega_o out_o in the element's variables;
+            // dt_w: sum_o weight_o d out_o / d t
+            let mut g = vec![0.0; nv];
+            let mut dt_w = 0.0;
+            for (&(r, c), v) in pj.entries.iter().zip(jv.iter()) {
+                if omega[r] != 0.0 {
+                    let (mc, nc) = map(c);
+                    for &(a, ca) in &mc[..nc] {
+                        g[a] += omega[r] * ca * v;
                     }
                 }
-                for a in 0..nv {
-                    for b in 0..nv {
-                        hv[a * nv + b] += alpha_v[a] * g[b] + g[a] * alpha_v[b];
-                    }
+                if c == t_col {
+                    dt_w += weights[r] * v;
+                }
+            }
+            let mut a_v = vec![0.0; nv];
+            for &(_, local, _, da) in ch.first() {
+                a_v[local] += da;
+            }
+            for a in 0..nv {
+                for b in 0..nv {
+                    hv[a * nv + b] += a_v[a] * g[b] + g[a] * a_v[b];
+                }
+            }
+            if ch.n2 > 0 {
+                let value: f64 = (0..n_out).map(|o| omega[o] * w.out[o]).sum();
+                for &(si, sj, d2t, d2a) in ch.second() {
+                    let (a, b) = (ch.first[si].1, ch.first[sj].1);
+                    let v = d2a * value + d2t * dt_w;
+                    hv[a * nv + b] += v;
+                    hv[b * nv + a] += v;
                 }
             }
         }

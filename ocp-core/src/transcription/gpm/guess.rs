@@ -19,6 +19,9 @@ impl Gpm<'_> {
             x[l.static_var(m)] = *v;
         }
         for (k, iv) in self.intervals.iter().enumerate() {
+            if let Some(j) = l.break_var(k) {
+                x[j] = iv.start;
+            }
             let (xs, _) = (guess.trajectory)(iv.start);
             for c in 0..l.nx {
                 x[l.state(k, 0, c)] = xs[c];

@@ -14,6 +14,14 @@
 //! bound   b(X[1,0], X_f, s, q) in [bl, bu],   objective J(X[1,0], X_f, s, q)
 //! ```
 //!
+//! A free mesh break (`MeshInterval::free_start`) makes `a_k` (and so
+//! `rho_k`, `rho_{k-1}` and the node times) an NLP variable: the products
+//! `A_k = alpha rho_k` and the times `t_i = t0 + (tf - t0) (a_k + c_i
+//! rho_k)` are then bilinear in the time variables, and their derivatives
+//! are chained through `Chain`. Each free break is boxed to 45% of the
+//! distance to its neighbours on the mesh it was given, so intervals keep
+//! their order and a tenth of their length without any extra rows.
+//!
 //! Scaling: the NLP unknowns are `x / S_x` (declared `scale`, else the
 //! largest finite bound magnitude when `scaling = bounds`), defect and
 //! quadrature rows are divided by their state's scale, path and boundary
@@ -98,19 +106,49 @@ struct Interval {
 struct Node {
     k: usize,
     i: usize,
-    /// Normalized time in [0, 1].
+    /// Normalized time in [0, 1] on the mesh as given (free breaks at
+    /// their starting values).
     frac: f64,
-    /// Quadrature weight times rho_k.
+    /// Quadrature weight times rho_k, likewise.
     wq: f64,
+    /// `(tau_i + 1) / 2`: where the node sits in its interval.
+    c: f64,
+    /// The LG weight.
+    w: f64,
 }
 
-/// How `alpha` and `t` at a node depend on the static variables.
+/// Which static variables are the ends of the horizon.
 #[derive(Clone, Debug, Default)]
 struct TimeMap {
-    /// `(static, d alpha / d static)`.
-    alpha: Vec<(usize, f64)>,
     t0_static: Option<usize>,
     tf_static: Option<usize>,
+}
+
+/// Most time variables a node depends on: t0, tf and its interval's two ends.
+const MAX_TIME_VARS: usize = 4;
+
+/// How a node's time `t` and its interval's scale `A = alpha rho_k` depend
+/// on the time variables, at a point.
+#[derive(Clone, Copy, Debug, Default)]
+struct Chain {
+    /// `A` itself.
+    a: f64,
+    /// `(NLP variable, index in the node's Hessian element, dt/dv, dA/dv)`.
+    first: [(usize, usize, f64, f64); MAX_TIME_VARS],
+    n1: usize,
+    /// `(slot, slot, d2t/dv dw, d2A/dv dw)` over pairs of distinct slots of
+    /// `first` (each pair once).
+    second: [(usize, usize, f64, f64); MAX_TIME_VARS],
+    n2: usize,
+}
+
+impl Chain {
+    fn first(&self) -> &[(usize, usize, f64, f64)] {
+        &self.first[..self.n1]
+    }
+    fn second(&self) -> &[(usize, usize, f64, f64)] {
+        &self.second[..self.n2]
+    }
 }
 
 #[derive(Default)]
@@ -153,6 +191,7 @@ pub struct Gpm<'m> {
     jac_slot: Vec<usize>,
     elements: Vec<HessianElement>,
     penalty: Option<Penalty>,
+    settings: GpmSettings,
     work: RefCell<Work>,
 }
 
@@ -181,11 +220,14 @@ impl<'m> Gpm<'m> {
             let dm = differentiation_matrix(&tau);
             let rho = iv.end - iv.start;
             for i in 1..=iv.points {
+                let c = (tau[i - 1] + 1.0) / 2.0;
                 nodes.push(Node {
                     k,
                     i,
-                    frac: iv.start + rho * (tau[i - 1] + 1.0) / 2.0,
+                    frac: iv.start + rho * c,
                     wq: rho * w[i - 1],
+                    c,
+                    w: w[i - 1],
                 });
             }
             intervals.push(Interval {
@@ -199,11 +241,9 @@ impl<'m> Gpm<'m> {
         let (t0, tf) = (info.time.start, info.time.end);
         let mut time = TimeMap::default();
         if let TimeEnd::Static(m) = tf {
-            time.alpha.push((m, 0.5));
             time.tf_static = Some(m);
         }
         if let TimeEnd::Static(m) = t0 {
-            time.alpha.push((m, -0.5));
             time.t0_static = Some(m);
         }
         let pj = model.point_jacobian_pattern();
@@ -221,6 +261,8 @@ impl<'m> Gpm<'m> {
             idx.extend((0..d.nx).map(|c| layout.state(nd.k, nd.i, c)));
             idx.extend((0..d.nu).map(|c| layout.control(nd.k, nd.i, c)));
             idx.extend((0..d.ns).map(|c| layout.static_var(c)));
+            idx.extend(layout.break_var(nd.k));
+            idx.extend(layout.break_var(nd.k + 1));
             elements.push(HessianElement { indices: idx });
         }
         elements.push(HessianElement {
@@ -265,6 +307,7 @@ impl<'m> Gpm<'m> {
             jac_slot: Vec::new(),
             elements,
             penalty,
+            settings: settings.clone(),
             work: RefCell::new(Work::default()),
         };
         // Jacobian structure: run the triplet generator once
@@ -311,6 +354,101 @@ impl<'m> Gpm<'m> {
     pub fn time_at(&self, x: &[f64], frac: f64) -> f64 {
         let (t0, tf) = self.ends(x);
         t0 + (tf - t0) * frac
+    }
+
+    /// Interval `k`'s ends as fractions of the horizon at unscaled `x`
+    /// (a free break's value is in `x`).
+    fn span(&self, x: &[f64], k: usize) -> (f64, f64) {
+        let start = |k: usize| match self.layout.break_var(k) {
+            Some(j) => x[j],
+            None => self.intervals.get(k).map_or(1.0, |iv| iv.start),
+        };
+        (start(k), start(k + 1))
+    }
+
+    /// A node's normalized time at unscaled `x`.
+    fn frac_at(&self, x: &[f64], nd: &Node) -> f64 {
+        let (a, b) = self.span(x, nd.k);
+        a + nd.c * (b - a)
+    }
+
+    /// The time and scale derivatives of node `nd` at unscaled `x`.
+    fn chain(&self, x: &[f64], nd: &Node) -> Chain {
+        let l = &self.layout;
+        let (t0, tf) = self.ends(x);
+        let (a, b) = self.span(x, nd.k);
+        let (span, rho, c) = (tf - t0, b - a, nd.c);
+        let frac = a + c * rho;
+        let mut ch = Chain {
+            a: 0.5 * span * rho,
+            ..Chain::default()
+        };
+        let base = l.nx + l.nu;
+        let mut push = |v: usize, local: usize, dt: f64, da: f64| {
+            ch.first[ch.n1] = (v, local, dt, da);
+            ch.n1 += 1;
+            ch.n1 - 1
+        };
+        let tf_slot = self
+            .time
+            .tf_static
+            .map(|m| push(l.static_var(m), base + m, frac, 0.5 * rho));
+        let t0_slot = self
+            .time
+            .t0_static
+            .map(|m| push(l.static_var(m), base + m, 1.0 - frac, -0.5 * rho));
+        let mut local = base + l.ns;
+        let a_slot = l.break_var(nd.k).map(|j| {
+            local += 1;
+            push(j, local - 1, span * (1.0 - c), -0.5 * span)
+        });
+        let b_slot = l
+            .break_var(nd.k + 1)
+            .map(|j| push(j, local, span * c, 0.5 * span));
+        // t and A are bilinear: only (time end, break) pairs have second derivatives
+        for (end, sign) in [(tf_slot, 1.0), (t0_slot, -1.0)] {
+            let Some(e) = end else { continue };
+            if let Some(s) = a_slot {
+                ch.second[ch.n2] = (e, s, sign * (1.0 - c), -0.5 * sign);
+                ch.n2 += 1;
+            }
+            if let Some(s) = b_slot {
+                ch.second[ch.n2] = (e, s, sign * c, 0.5 * sign);
+                ch.n2 += 1;
+            }
+        }
+        ch
+    }
+
+    /// The mesh with each free break at its value in the unscaled point
+    /// `x` (still marked free).
+    pub fn solved_mesh(&self, x: &[f64]) -> Mesh {
+        let mut mesh = self.mesh.clone();
+        let n = mesh.intervals.len();
+        for k in 0..n {
+            let (a, b) = self.span(x, k);
+            mesh.intervals[k].start = a;
+            mesh.intervals[k].end = b;
+        }
+        mesh
+    }
+
+    /// With free breaks: the transcription on [`Gpm::solved_mesh`] with its
+    /// breaks fixed, with this one's scaling, and the scaled point `x` on
+    /// it; its trajectory, names and checks are those of the answer.
+    pub fn with_breaks_fixed(&self, x_scaled: &[f64]) -> Option<(Gpm<'m>, Vec<f64>)> {
+        if self.layout.breaks == self.layout.n {
+            return None;
+        }
+        let mut mesh = self.solved_mesh(&self.unscale(x_scaled));
+        for iv in &mut mesh.intervals {
+            iv.free_start = false;
+        }
+        let mut g = Gpm::try_new(self.model, mesh, &self.settings).ok()?;
+        g.row_scale.clone_from(&self.row_scale);
+        g.obj_scale = self.obj_scale;
+        g.update_scaled_bounds();
+        Some((g, x_scaled[..self.layout.breaks].to_vec()))
     }
 
     /// `(t0, tf)` at unscaled `x`.

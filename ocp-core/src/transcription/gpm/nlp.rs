@@ -90,15 +90,16 @@ impl Nlp for Gpm<'_> {
             | Some(VarLocation::Control { interval, node, .. }) => (interval, node),
             _ => return name,
         };
+        let xu = self.unscale(x);
         let frac = if node == 0 {
-            self.mesh.intervals.get(k).map(|iv| iv.start)
+            (k < self.mesh.intervals.len()).then(|| self.span(&xu, k).0)
         } else {
-            self.node_of_row(k, node).map(|nd| nd.frac)
+            self.node_of_row(k, node).map(|nd| self.frac_at(&xu, nd))
         };
         match frac {
             // the initial state is named `(t0)` already
             Some(f) if k > 0 || node > 0 => {
-                format!("{name} (t = {:.4})", self.time_at(&self.unscale(x), f))
+                format!("{name} (t = {:.4})", self.time_at(&xu, f))
             }
             _ => name,
         }
@@ -146,6 +147,7 @@ impl Nlp for Gpm<'_> {
             Some(VarLocation::FinalState(c)) => format!("{}(tf)", info.states[c].name),
             Some(VarLocation::Static(m)) => info.statics[m].name.clone(),
             Some(VarLocation::Integral(q)) => format!("integral {}", info.integrals[q]),
+            Some(VarLocation::Break(k)) => format!("the free break before interval {}", k + 1),
             None => format!("x[{j}]"),
         }
     }
@@ -162,7 +164,7 @@ impl Gpm<'_> {
                     "interval {} point {} (t = {:.4})",
                     k + 1,
                     i,
-                    self.time_at(x, nd.frac)
+                    self.time_at(x, self.frac_at(x, nd))
                 ),
                 (Some(nd), None) => format!(
                     "interval {} point {} (normalized time {:.4})",

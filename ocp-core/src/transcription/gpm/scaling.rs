@@ -103,6 +103,11 @@ impl Gpm<'_> {
     }
 }
 
+/// How far a free break may move, as a fraction of the distance to each
+/// neighbouring break: neighbours moving towards each other keep a tenth of
+/// their interval between them.
+const BREAK_BOX: f64 = 0.45;
+
 /// Per NLP variable: its scale and its scaled bounds (fixed initial and
 /// final states as equal bounds, the refinement's back-off on states).
 pub(super) fn variable_bounds(
@@ -147,15 +152,32 @@ pub(super) fn variable_bounds(
                     None => (v.lower, v.upper, scale_of(v)),
                 }
             }
-            VarLocation::Control { component, .. } => {
+            VarLocation::Control {
+                interval,
+                component,
+                ..
+            } => {
                 let v = &info.controls[component];
-                (v.lower, v.upper, scale_of(v))
+                match mesh.intervals[interval].bang.get(component) {
+                    Some(-1) if v.lower.is_finite() => (v.lower, v.lower, scale_of(v)),
+                    Some(1) if v.upper.is_finite() => (v.upper, v.upper, scale_of(v)),
+                    _ => (v.lower, v.upper, scale_of(v)),
+                }
             }
             VarLocation::Static(m) => {
                 let v = &info.statics[m];
                 (v.lower, v.upper, scale_of(v))
             }
             VarLocation::Integral(_) => (f64::NEG_INFINITY, f64::INFINITY, 1.0),
+            VarLocation::Break(k) => {
+                let (prev, here) = (mesh.intervals[k - 1].start, mesh.intervals[k].start);
+                let next = mesh.intervals[k].end;
+                (
+                    here - BREAK_BOX * (here - prev),
+                    here + BREAK_BOX * (next - here),
+                    1.0,
+                )
+            }
         };
         var_scale[j] = s;
         xl[j] = lo / s;
