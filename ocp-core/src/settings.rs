@@ -173,6 +173,7 @@ const SCHEMA: &[(&str, Kind)] = &[
     ("mesh", Kind::Choice(&["none", "hp"])),
     ("mesh_tol", Kind::Positive),
     ("max_mesh_iter", Kind::Int(0)),
+    ("switches", Kind::Choice(&["on", "off"])),
     ("second_order", Kind::Choice(&["check", "none"])),
     ("control_penalty", Kind::NonNegative),
     ("elastic_penalty", Kind::Positive),
@@ -280,6 +281,7 @@ impl Settings {
             }
             "mesh_tol" => self.refine.tol = n,
             "max_mesh_iter" => self.refine.max_iter = n as usize,
+            "switches" => self.refine.switches = t != "off",
             "output" => self.output = Some(t.to_string()),
             _ => unreachable!("every key of SCHEMA is set above"),
         }

@@ -9,6 +9,7 @@ use crate::qp::QpSolver;
 use crate::settings::{MeshMode, Settings};
 use crate::sqp::{self, SqpResult, SqpSettings, SqpStatus};
 use crate::transcription::mesh::{RefineSettings, RefineStop};
+use crate::transcription::switches;
 use crate::transcription::{Costates, Gpm, GpmSettings, Mesh, Trajectory, TranscriptionError};
 use crate::verify::{check_mesh, MeshCheck};
 use serde::{Deserialize, Serialize};
@@ -93,8 +94,18 @@ fn solve_keep<'m>(
     Ok((gpm, sol))
 }
 
-/// The solution in the problem's terms from an SQP result on `gpm`.
+/// The solution in the problem's terms from an SQP result on `gpm`. On a
+/// mesh with free breaks it is read on the mesh the breaks were solved
+/// to; [`OcpSolution::mesh`] keeps them free for a later solve.
 pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
+    if let Some((fixed, x)) = gpm.with_breaks_fixed(&r.x) {
+        let mesh = gpm.solved_mesh(&gpm.unscale(&r.x));
+        let full = r.x.clone();
+        let mut sol = solution_of(&fixed, SqpResult { x, ..r });
+        sol.mesh = mesh;
+        sol.sqp.x = full;
+        return sol;
+    }
     let info = gpm.model().info();
     let x = gpm.unscale(&r.x);
     let l = &gpm.layout;
@@ -213,6 +224,11 @@ pub fn trajectory_guess(traj: Trajectory) -> InitialGuess<'static> {
     }
 }
 
+/// The largest relative ODE error of a solution whose switches are taken
+/// as the controls' structure: a coarser one's nodes may show switches
+/// the answer does not have.
+const SWITCH_TRUST: f64 = 1e-3;
+
 /// Solves on `options.mesh`, then, with `options.refine`, refines the mesh
 /// until every interval's ODE error and dense-grid margin meet the
 /// tolerances, warm-starting each mesh from the previous solution. Without
@@ -252,6 +268,7 @@ pub fn solve_refined(
     // whether `sol` is the previous entry's mesh solved again
     let mut sol_again = false;
     let mut last_good: Option<(OcpSolution, f64)> = None;
+    let mut use_switches = rs.switches;
     // time_limit bounds the whole run, not each mesh
     let time_left = || options.sqp.time_limit - started.elapsed().as_secs_f64();
     // a solution as the answer, as what it is against `tol`
@@ -289,6 +306,25 @@ pub fn solve_refined(
         let stalled = sol.status == crate::sqp::SqpStatus::LineSearchFailed
             && sol.max_violation <= opts.sqp.constr_tol
             && last_good.is_some();
+        // a mesh that holds controls at their bounds from a wrong reading
+        // of the switches may have no solution: the same mesh is solved
+        // again with every control free, from the last good solution, and
+        // the refinement goes on without switches
+        if !sol.status.is_success() && !stalled && use_switches && opts.mesh.holds_controls() {
+            if let Some((good, _)) = &last_good {
+                use_switches = false;
+                observer.observe(&Event::MeshNote(&format!(
+                    "mesh {:>2}: the solve holding the controls at their bounds ended {}; solving it again with the controls free",
+                    refinements(&history),
+                    sol.status
+                )));
+                opts.mesh = opts.mesh.without_holds();
+                let warm = trajectory_guess(good.trajectory.clone());
+                (gpm, sol) = solve_keep(model, &warm, &opts, qp, observer)?;
+                sol_tol = opts.sqp.tol;
+                continue;
+            }
+        }
         if !sol.status.is_success() && !stalled {
             // the previous mesh's solution is the answer, if there is one
             let outcome = if sol.status == crate::sqp::SqpStatus::TimeLimit && last_good.is_some() {
@@ -299,13 +335,26 @@ pub fn solve_refined(
             let (sol, t) = last_good.take().unwrap_or((sol, sol_tol));
             return Ok(done(answer(sol, t), history, outcome));
         }
-        let refined = sol.mesh.refine(
-            &check.ode_error,
-            &check.control_error,
-            &check.interval_state_margin,
-            &check.interval_path_margin,
-            rs,
-        );
+        let trusted = history
+            .last()
+            .is_some_and(|h| h.max_ode_error <= SWITCH_TRUST);
+        let at_switches = (use_switches && trusted)
+            .then(|| {
+                let structure = switches::detect(&sol.trajectory, &model.info().controls);
+                sol.mesh.with_switches(&structure, rs.min_points)
+            })
+            .flatten()
+            .filter(|m| m.total_points() <= rs.max_total_points);
+        let refined = match at_switches {
+            Some(m) => Ok(m),
+            None => sol.mesh.refine(
+                &check.ode_error,
+                &check.control_error,
+                &check.interval_state_margin,
+                &check.interval_path_margin,
+                rs,
+            ),
+        };
         let next = match refined {
             Ok(m) if refinements(&history) < rs.max_iter => m,
             stop => {
