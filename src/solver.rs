@@ -75,6 +75,7 @@ impl<'o> Solver<'o> {
         let qp_stats = qp.stats();
         let verification = self.verify.then(|| {
             let mut v = verify(model, &run.solution.trajectory, 100);
+            v.judge(self.settings.refine.tol);
             if let Some(c) = &run.solution.costates {
                 v.attach_costates_of(c, model, &run.solution.trajectory);
             }

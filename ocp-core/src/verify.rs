@@ -47,7 +47,22 @@ pub struct VerificationReport {
     pub interval_margin: Vec<f64>,
     /// How constant the Hamiltonian is (from the costate estimates).
     pub hamiltonian: Option<HamiltonianCheck>,
+    /// Whether every check of [`VerificationReport::judge`] passed (false
+    /// until it is called).
+    #[serde(default)]
+    pub verified: bool,
+    /// The checks that failed, each a sentence saying where.
+    #[serde(default)]
+    pub failed: Vec<String>,
 }
+
+/// Smallest accepted dense-grid margin of a path constraint or state bound
+/// (`verify_tol`).
+pub const MARGIN_TOL: f64 = 1e-6;
+/// Largest accepted deviation of the re-simulation from the collocated
+/// states, relative to each state's scale: the interpolated controls fly
+/// the answer that closely.
+pub const RESIM_TOL: f64 = 1e-3;
 
 /// The Hamiltonian along the solution, from the costate estimates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,6 +80,56 @@ pub struct HamiltonianCheck {
 }
 
 impl VerificationReport {
+    /// Sets [`verified`](Self::verified) and [`failed`](Self::failed): the
+    /// dense margin of every path constraint and state bound at least
+    /// `-MARGIN_TOL` (a control's interpolating polynomial overshooting its
+    /// bound between the nodes is not counted: the nodes hold it, and a
+    /// vehicle applies a control saturated), every interval's relative ODE
+    /// error at most `ode_tol` (the mesh tolerance), and the re-simulation
+    /// reaching the final time within [`RESIM_TOL`] of the states.
+    pub fn judge(&mut self, ode_tol: f64) {
+        let mut failed = Vec::new();
+        let worst = self
+            .interval_margin
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        if worst < -MARGIN_TOL {
+            let at = match &self.worst_path {
+                Some(w) if w.margin < -MARGIN_TOL => {
+                    format!(" ({} at t = {:.4}: {:+.3e})", w.name, w.t, w.margin)
+                }
+                _ => String::new(),
+            };
+            failed.push(format!(
+                "a path constraint or state bound is cut between the nodes by {:.3e}{at}",
+                -worst
+            ));
+        }
+        if let Some((k, e)) = self
+            .ode_error
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .filter(|(_, e)| e.is_nan() || **e > ode_tol)
+        {
+            failed.push(format!(
+                "the ODE error is {e:.3e} on interval {} (mesh_tol {ode_tol:.0e})",
+                k + 1
+            ));
+        }
+        if !self.resim_completed {
+            failed.push("the re-simulation stopped before the final time".into());
+        } else if self.resim_max_deviation.is_nan() || self.resim_max_deviation > RESIM_TOL {
+            failed.push(format!(
+                "the re-simulation with the interpolated controls deviates by {:.3e} (relative; at most {RESIM_TOL:.0e})",
+                self.resim_max_deviation
+            ));
+        }
+        self.verified = failed.is_empty();
+        self.failed = failed;
+    }
+
     /// Adds the Hamiltonian check from costate estimates.
     pub fn attach_costates(&mut self, c: &crate::transcription::Costates) {
         self.hamiltonian = Some(HamiltonianCheck {
@@ -317,7 +382,8 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
     }
 }
 
-/// Runs every check on `traj`.
+/// Runs every check on `traj`, judged with the default mesh tolerance
+/// (see [`VerificationReport::judge`]).
 pub fn verify(
     model: &dyn OcpModel,
     traj: &Trajectory,
@@ -448,7 +514,7 @@ pub fn verify(
         .collect();
 
     let ode_error = ode_errors(model, traj);
-    VerificationReport {
+    let mut report = VerificationReport {
         samples_per_interval: spi,
         path: margins.path,
         worst_path,
@@ -459,7 +525,13 @@ pub fn verify(
         ode_error,
         interval_margin: margins.interval,
         hamiltonian: None,
-    }
+        verified: false,
+        failed: Vec::new(),
+    };
+    // judged against the default mesh tolerance; a caller with its own
+    // judges again
+    report.judge(crate::transcription::mesh::RefineSettings::default().tol);
+    report
 }
 
 /// The relative ODE error of each interval: the state from an accurate

@@ -330,6 +330,11 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
             h.mean, h.variation
         );
     }
+    if r.verified {
+        println!("  verdict  verified (margins, ODE error and re-simulation within tolerance)");
+    } else {
+        println!("  verdict  NOT verified: {}", r.failed.join("; "));
+    }
 }
 
 /// Hints on scaling: a state or control that the transcription leaves
@@ -427,10 +432,41 @@ pub fn summary_json(
             "points": sol.mesh.intervals.iter().map(|iv| iv.points).collect::<Vec<_>>(),
             "breaks": sol.mesh.intervals.iter().map(|iv| iv.start).chain([1.0]).collect::<Vec<_>>(),
             "refinements": run.refinements(),
+            "free_breaks": sol.mesh.free_breaks(),
+            "switches": switch_list(model, sol),
             "history": run.history,
         },
     })
     .to_string()
+}
+
+/// The solved switches as `(control name, time, from, to)`.
+fn switches_of(
+    model: &dyn OcpModel,
+    sol: &OcpSolution,
+) -> Vec<(String, f64, &'static str, &'static str)> {
+    let info = model.info();
+    let (t0, tf) = (sol.trajectory.t0, sol.trajectory.tf);
+    let side = |b: i8| if b < 0 { "lower" } else { "upper" };
+    sol.mesh
+        .switch_times()
+        .into_iter()
+        .map(|(c, f, a, b)| {
+            (
+                info.controls[c].name.clone(),
+                t0 + (tf - t0) * f,
+                side(a),
+                side(b),
+            )
+        })
+        .collect()
+}
+
+fn switch_list(model: &dyn OcpModel, sol: &OcpSolution) -> serde_json::Value {
+    switches_of(model, sol)
+        .into_iter()
+        .map(|(c, t, a, b)| serde_json::json!({"control": c, "t": t, "from": a, "to": b}))
+        .collect()
 }
 
 fn print_summary(
@@ -523,6 +559,21 @@ fn print_summary(
         sol.mesh.intervals.len(),
         sol.mesh.total_points()
     );
+    let switches = switches_of(model, sol);
+    if !switches.is_empty() {
+        let mut line = String::new();
+        for (i, (c, t, a, b)) in switches.iter().enumerate() {
+            let same = i > 0 && switches[i - 1].0 == *c;
+            if i > 0 {
+                line.push_str(if same { ", " } else { "; " });
+            }
+            if !same {
+                line.push_str(&format!("{c} "));
+            }
+            line.push_str(&format!("{a} to {b} at {t:.6}"));
+        }
+        println!("switches  {line} (solved for: free mesh breaks)");
+    }
     println!(
         "sqp       {} iterations{}",
         run.total_iterations(),
