@@ -40,21 +40,65 @@ fn bryson_denham_state_constrained() {
     check("bryson_denham", 4.0, 1e-6);
 }
 
+/// The solved switches in `j` (`summary.json`'s `mesh.switches`) as
+/// `(control, t)`.
+fn switches(j: &serde_json::Value) -> Vec<(String, f64)> {
+    j["mesh"]["switches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s["control"].as_str().unwrap().into(),
+                s["t"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
 #[test]
 fn double_integrator_minimum_time_bang_bang() {
-    // tf* = 2 sqrt(x0) = 2 (analytic); the control jumps once, at t = 1,
-    // which one polynomial resolves only to about 1e-3 at 40 points; the
-    // model asks for hp refinement, whose halving of the intervals with a
-    // control corner localizes the switch: the mesh tolerance, 1e-6
-    let j = check("double_integrator_time", 2.0, 1e-6);
-    assert!((j["statics"]["tf"].as_f64().unwrap() - 2.0).abs() < 2e-6);
+    // tf* = 2 sqrt(x0) = 2 (analytic); the control jumps once, at t = 1.
+    // The refinement puts a free mesh break at the jump and holds u at its
+    // bounds on either side, where the polynomials are then exact: only
+    // the solver's tolerance remains
+    let j = check("double_integrator_time", 2.0, 1e-9);
+    let sw = switches(&j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - 1.0).abs() < 1e-8, "{sw:?}");
+}
+
+#[test]
+fn a_switch_is_solved_for_on_a_mesh_of_at_most_twenty_points() {
+    // the same problem from 8 points on one interval (the refinement's
+    // first mesh), to the switch at t = 1 (analytic)
+    let j = solve_json(&[
+        "models/double_integrator_time.ocp",
+        "--quiet",
+        "--nodes",
+        "8",
+    ]);
+    let points: u64 = j["mesh"]["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_u64().unwrap())
+        .sum();
+    assert!(points <= 20, "{points} points");
+    let sw = switches(&j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - 1.0).abs() < 1e-8, "{sw:?}");
+    assert!((j["objective"].as_f64().unwrap() - 2.0).abs() < 1e-8);
 }
 
 #[test]
 fn double_integrator_maximum_distance() {
-    // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2); bang-bang and
-    // refined, as above
-    check("double_integrator_reach", 0.25, 1e-6);
+    // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2), the switch
+    // solved for as above
+    let j = check("double_integrator_reach", 0.25, 1e-9);
+    let sw = switches(&j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - 0.5).abs() < 1e-8, "{sw:?}");
 }
 
 #[test]
@@ -68,9 +112,24 @@ fn linear_hypersensitive_closed_form() {
 #[test]
 fn moon_lander_minimum_fuel() {
     // J* = 8.7831006565, tf* = 4.2394379103 (analytic free fall then full
-    // thrust); one switch, refined as for the double integrator: 1e-6
-    let j = check("moon_lander", 8.783_100_656_5, 1e-6);
-    assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-5);
+    // thrust, for J*/3 s before tf*: the switch at 1.3117376915); one
+    // switch, solved for as for the double integrator: the reference's
+    // digits
+    let j = check("moon_lander", 8.783_100_656_5, 1e-10);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-9);
+    let sw = switches(&j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - 1.311_737_691_5).abs() < 1e-9, "{sw:?}");
+}
+
+#[test]
+fn free_flying_robot_bang_off_bang() {
+    // J* = 7.9102 (Betts 2010, section 6.13, after Sakawa 1999): four
+    // thrust parts, each bang-off-bang, eight switches in all, each solved
+    // for; the reference has 5 digits
+    let j = check("free_flying_robot", 7.9102, 1e-5);
+    assert_eq!(switches(&j).len(), 8, "{:?}", switches(&j));
+    assert_eq!(j["verification"]["verified"], true);
 }
 
 #[test]
@@ -131,10 +190,15 @@ fn goddard_propt_variant_is_told_apart() {
 #[test]
 fn moon_lander_with_mass_maximum_final_mass() {
     // m(tf) = 0.39535436, tf = 1.39680809 (shooting on free fall then full
-    // thrust with exact rocket-equation integrals, validation.md 8b);
-    // refined to mesh_tol = 1e-6 on the ODE error: 1e-5 on m(tf)
-    let j = check("moon_lander_mass", 0.395_354_36, 1e-5);
-    assert!((j["statics"]["tf"].as_f64().unwrap() - 1.396_808_09).abs() < 1e-4);
+    // thrust with exact rocket-equation integrals, validation.md 8b); the
+    // switch solved for: the reference's 8 digits (half a unit of the last
+    // is 1.3e-8 relative)
+    let j = check("moon_lander_mass", 0.395_354_36, 1.5e-8);
+    assert!((j["statics"]["tf"].as_f64().unwrap() - 1.396_808_09).abs() < 1e-8);
+    // the switch, solved for (shooting: 0.23925911)
+    let sw = switches(&j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - 0.239_259_11).abs() < 1e-8, "{sw:?}");
 }
 
 #[test]
@@ -204,4 +268,31 @@ fn bench_of_a_directory_prints_the_table_against_the_references() {
         rows.iter().skip(1).all(|r| r.ends_with("| Solved |")),
         "{out}"
     );
+}
+
+#[test]
+fn smooth_and_singular_controls_get_no_free_breaks() {
+    // the brachistochrone's wire angle is smooth; Goddard's thrust rides a
+    // singular arc between full and none (junctions, not jumps): the
+    // refinement with switches refines them exactly as without
+    for (model, extra) in [
+        ("models/brachistochrone.ocp", ["--solver", "mesh=hp"]),
+        ("models/goddard.ocp", ["--solver", "mesh=hp"]),
+    ] {
+        let run = |switches: &str| {
+            let mut args = vec![model, "--quiet", "--solver"];
+            let s = format!("switches={switches}");
+            args.push(&s);
+            args.extend(extra);
+            let j = solve_json(&args);
+            (
+                j["mesh"]["breaks"].clone(),
+                j["mesh"]["free_breaks"].clone(),
+                j["objective"].as_f64().unwrap(),
+            )
+        };
+        let (on, off) = (run("on"), run("off"));
+        assert_eq!(on.1, 0, "{model}");
+        assert_eq!(on, off, "{model}");
+    }
 }
