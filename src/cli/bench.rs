@@ -144,9 +144,9 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         .collect();
     files.sort();
     println!(
-        "| model | reference | ours | relative error | nodes | iterations | time (s) | status |"
+        "| model | reference | ours | relative error | nodes | intervals | switches | iterations | time (s) | verified | status |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failed = 0;
     for f in &files {
         let name = f
@@ -160,7 +160,7 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         let compiled = match ocp_dsl::compile_file(f, &[]) {
             Ok(c) => c,
             Err(e) => {
-                println!("| {name} | | | | | | | invalid model: {e} |");
+                println!("| {name} | | | | | | | | | | invalid model: {e} |");
                 failed += 1;
                 continue;
             }
@@ -172,7 +172,7 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
             quiet: true,
             verbose: false,
         };
-        let solution = seed_and_solve(model, &opts, &Guess::Auto, &quiet, false)?;
+        let solution = seed_and_solve(model, &opts, &Guess::Auto, &quiet, true)?;
         let r = &solution.run;
         let s = &r.solution;
         let secs = t0.elapsed().as_secs_f64();
@@ -186,10 +186,17 @@ fn table(dir: &std::path::Path, solver_kv: &[String]) -> Result<i32> {
         if !s.status.is_success() {
             failed += 1;
         }
+        let verified = match &solution.verification {
+            Some(v) if v.verified => "yes",
+            Some(_) => "no",
+            None => "-",
+        };
         println!(
-            "| {name} | {rs} | {:.10} | {es} | {} | {} | {secs:.2} | {} |",
+            "| {name} | {rs} | {:.10} | {es} | {} | {} | {} | {} | {secs:.2} | {verified} | {} |",
             s.objective,
             s.mesh.total_points(),
+            s.mesh.intervals.len(),
+            s.mesh.switch_times().len(),
             r.total_iterations(),
             s.status
         );
