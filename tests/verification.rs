@@ -162,3 +162,56 @@ fn hp_refinement_solves_the_steps_looser_and_the_answer_to_tol() {
         steps.len() - 1
     );
 }
+
+#[test]
+fn a_constraint_of_the_controls_alone_is_reported_apart_and_not_counted() {
+    // the free-flying robot's pair12 and pair34 (u1 + u2 <= 1) depend on
+    // no state: between the nodes they follow the controls' polynomials,
+    // which overshoot on one 20-point interval across the switches
+    let j = solve_json(&[
+        "models/free_flying_robot.ocp",
+        "--quiet",
+        "--solver",
+        "mesh=none",
+        "--nodes",
+        "20",
+    ]);
+    let v = &j["verification"];
+    assert!(v["worst_path"].is_null(), "{v}");
+    let w = &v["worst_control_path"];
+    assert!(
+        ["pair12", "pair34"].contains(&w["name"].as_str().unwrap()),
+        "{w}"
+    );
+    assert!(w["margin"].as_f64().unwrap() < -1e-6, "{w}");
+    // not verified, but not for a path constraint
+    assert_eq!(v["verified"], false);
+    let failed = v["failed"].as_array().unwrap();
+    assert!(!failed.is_empty());
+    assert!(
+        failed
+            .iter()
+            .all(|f| !f.as_str().unwrap().contains("path constraint")),
+        "{failed:?}"
+    );
+}
+
+#[test]
+fn the_verdict_names_the_failed_checks() {
+    // the AUV on one interval of 20 points cuts an obstacle between the
+    // nodes and its ODE error is far above mesh_tol
+    let j = solve_json(&["models/auv.ocp", "--quiet", "--nodes", "20"]);
+    let v = &j["verification"];
+    assert_eq!(v["verified"], false);
+    let failed: Vec<&str> = v["failed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(failed.iter().any(|f| f.contains("clear[")), "{failed:?}");
+    assert!(failed.iter().any(|f| f.contains("ODE error")), "{failed:?}");
+    // the refined answer of a bang-bang problem passes every check
+    let j = solve_json(&["models/moon_lander.ocp", "--quiet"]);
+    assert_eq!(j["verification"]["verified"], true, "{}", j["verification"]);
+}

@@ -27,8 +27,15 @@ pub struct VerificationReport {
     pub samples_per_interval: usize,
     /// Per path constraint, its smallest margin on the dense grid.
     pub path: Vec<Margin>,
-    /// The worst path constraint (None without path constraints).
+    /// The worst path constraint that depends on the states (None without
+    /// one).
     pub worst_path: Option<Margin>,
+    /// The worst path constraint of the controls alone (None without one):
+    /// between the nodes it follows the controls' interpolating
+    /// polynomials, so it is reported but not counted in the verdict or
+    /// `interval_margin`, like the controls' bounds.
+    #[serde(default)]
+    pub worst_control_path: Option<Margin>,
     /// The worst state or control bound on the dense grid.
     pub worst_bound: Option<Margin>,
     /// Largest deviation of the re-simulated states from the collocated
@@ -307,6 +314,19 @@ struct DenseMargins {
     interval_path: Vec<Vec<f64>>,
 }
 
+/// Per path constraint, whether it depends on no state (only on controls,
+/// statics or time).
+pub fn controls_only(model: &dyn OcpModel) -> Vec<bool> {
+    let d = model.info().dims();
+    let mut free = vec![true; d.n_path];
+    for &(r, c) in &model.point_jacobian_pattern().entries {
+        if r >= d.nx && r < d.nx + d.n_path && c < d.nx {
+            free[r - d.nx] = false;
+        }
+    }
+    free
+}
+
 /// Path constraints and bounds at `spi` samples strictly inside each
 /// interval: the Gauss controls are not defined at the interval ends (the
 /// polynomial would be extrapolated).
@@ -326,6 +346,10 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
         })
         .collect();
     let mut worst_bound: Option<Margin> = None;
+    // a path constraint of the controls alone is, between the nodes, a
+    // property of the controls' interpolating polynomials: reported, but
+    // not counted, like the controls' bounds
+    let state_free = controls_only(model);
     let mut interval = Vec::with_capacity(traj.intervals.len());
     let mut interval_state = Vec::with_capacity(traj.intervals.len());
     let mut interval_path = Vec::with_capacity(traj.intervals.len());
@@ -341,8 +365,10 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
             let _ = dynamics(model, &x, &u, &traj.statics, t, &mut z, &mut out);
             for (p, c) in info.path.iter().enumerate() {
                 let m = margin_of(out[d.nx + p], c.lower, c.upper);
-                worst_here = worst_here.min(m);
-                worst_path[p] = worst_path[p].min(m);
+                if !state_free[p] {
+                    worst_here = worst_here.min(m);
+                    worst_path[p] = worst_path[p].min(m);
+                }
                 if m < path[p].margin {
                     path[p].margin = m;
                     path[p].t = t;
@@ -397,11 +423,18 @@ pub fn verify(
     let mut z = Vec::with_capacity(d.point_inputs());
     let spi = samples_per_interval.max(2);
     let margins = dense_margins(model, traj, spi);
-    let worst_path = margins
-        .path
-        .iter()
-        .min_by(|a, b| a.margin.total_cmp(&b.margin))
-        .cloned();
+    let state_free = controls_only(model);
+    let worst_of = |controls: bool| {
+        margins
+            .path
+            .iter()
+            .zip(&state_free)
+            .filter(|(_, &f)| f == controls)
+            .map(|(m, _)| m)
+            .min_by(|a, b| a.margin.total_cmp(&b.margin))
+            .cloned()
+    };
+    let (worst_path, worst_control_path) = (worst_of(false), worst_of(true));
 
     // re-simulation: Dormand-Prince 5(4) with error control
     let scale: Vec<f64> = info
@@ -518,6 +551,7 @@ pub fn verify(
         samples_per_interval: spi,
         path: margins.path,
         worst_path,
+        worst_control_path,
         worst_bound: margins.worst_bound,
         resim_max_deviation: dev,
         resim_final_error,

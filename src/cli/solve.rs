@@ -279,6 +279,12 @@ pub fn print_verification(model: &dyn OcpModel, r: &ocp_core::verify::Verificati
             }
         );
     }
+    if let Some(w) = r.worst_control_path.as_ref().filter(|w| w.margin < 0.0) {
+        println!(
+            "  controls smallest margin {:+.3e} ({} at t = {:.4})  (a constraint of the controls alone: their interpolating polynomials between the nodes; at the nodes it holds)",
+            w.margin, w.name, w.t
+        );
+    }
     if let Some(w) = &r.worst_bound {
         // a control's interpolating polynomial overshoots its bound between
         // the nodes next to a switch; at the nodes the bound holds
