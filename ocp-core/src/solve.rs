@@ -283,21 +283,12 @@ pub fn solve_refined(
         let check = check_mesh(model, &sol.trajectory, 100);
         history.push(entry(&sol, &check, sol_tol, sol_again));
         sol_again = false;
-        {
-            let e = &history[history.len() - 1];
-            let backed_off = sol
-                .mesh
-                .intervals
-                .iter()
-                .filter(|iv| iv.backoff.iter().chain(&iv.state_backoff).any(|&b| b > 0.0))
-                .count();
-            observer.observe(&Event::Mesh(MeshReport {
-                number: refinements(&history),
-                entry: e,
-                backed_off,
-                seconds: started.elapsed().as_secs_f64(),
-            }));
-        }
+        report_mesh(
+            observer,
+            &history,
+            &sol.mesh,
+            started.elapsed().as_secs_f64(),
+        );
         // a finer mesh's solve that stalled in its line search at a point
         // meeting the constraints (the AUV's ninth mesh: violation 7e-13,
         // dual infeasibility 2e-6 against tol 1e-8) is still the better
@@ -335,26 +326,7 @@ pub fn solve_refined(
             let (sol, t) = last_good.take().unwrap_or((sol, sol_tol));
             return Ok(done(answer(sol, t), history, outcome));
         }
-        let trusted = history
-            .last()
-            .is_some_and(|h| h.max_ode_error <= SWITCH_TRUST);
-        let at_switches = (use_switches && trusted)
-            .then(|| {
-                let structure = switches::detect(&sol.trajectory, &model.info().controls);
-                sol.mesh.with_switches(&structure, rs.min_points)
-            })
-            .flatten()
-            .filter(|m| m.total_points() <= rs.max_total_points);
-        let refined = match at_switches {
-            Some(m) => Ok(m),
-            None => sol.mesh.refine(
-                &check.ode_error,
-                &check.control_error,
-                &check.interval_state_margin,
-                &check.interval_path_margin,
-                rs,
-            ),
-        };
+        let refined = next_mesh(model, &sol, &check, rs, use_switches);
         let next = match refined {
             Ok(m) if refinements(&history) < rs.max_iter => m,
             stop => {
@@ -415,6 +387,52 @@ pub fn solve_refined(
             last_good = Some((previous, previous_tol));
         }
     }
+}
+
+/// Tells `observer` of the last mesh of `history`, solved on `mesh`.
+fn report_mesh(observer: &dyn Observer, history: &[MeshIteration], mesh: &Mesh, seconds: f64) {
+    let backed_off = mesh
+        .intervals
+        .iter()
+        .filter(|iv| iv.backoff.iter().chain(&iv.state_backoff).any(|&b| b > 0.0))
+        .count();
+    if let Some(entry) = history.last() {
+        observer.observe(&Event::Mesh(MeshReport {
+            number: refinements(history),
+            entry,
+            backed_off,
+            seconds,
+        }));
+    }
+}
+
+/// The mesh after `sol`'s: with free breaks at the switches of its
+/// bang-bang controls when `sol` is accurate enough to read them from
+/// (`SWITCH_TRUST`) and that changes the mesh, else refined by the error
+/// estimates of `check`.
+fn next_mesh(
+    model: &dyn OcpModel,
+    sol: &OcpSolution,
+    check: &MeshCheck,
+    rs: &RefineSettings,
+    use_switches: bool,
+) -> Result<Mesh, RefineStop> {
+    let trusted = check.ode_error.iter().all(|&e| e <= SWITCH_TRUST);
+    if use_switches && trusted {
+        let structure = switches::detect(&sol.trajectory, &model.info().controls);
+        if let Some(m) = sol.mesh.with_switches(&structure, rs.min_points) {
+            if m.total_points() <= rs.max_total_points {
+                return Ok(m);
+            }
+        }
+    }
+    sol.mesh.refine(
+        &check.ode_error,
+        &check.control_error,
+        &check.interval_state_margin,
+        &check.interval_path_margin,
+        rs,
+    )
 }
 
 /// The answer's mesh solved again from its point and multipliers to the

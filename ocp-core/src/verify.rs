@@ -415,12 +415,6 @@ pub fn verify(
     traj: &Trajectory,
     samples_per_interval: usize,
 ) -> VerificationReport {
-    let info = model.info();
-    let d = info.dims();
-    let (t0, tf) = (traj.t0, traj.tf);
-    let span = tf - t0;
-    let mut out = vec![0.0; d.point_outputs()];
-    let mut z = Vec::with_capacity(d.point_inputs());
     let spi = samples_per_interval.max(2);
     let margins = dense_margins(model, traj, spi);
     let state_free = controls_only(model);
@@ -436,7 +430,40 @@ pub fn verify(
     };
     let (worst_path, worst_control_path) = (worst_of(false), worst_of(true));
 
-    // re-simulation: Dormand-Prince 5(4) with error control
+    let (resim_max_deviation, resim_final_error, completed) = resimulate(model, traj);
+    let ode_error = ode_errors(model, traj);
+    let mut report = VerificationReport {
+        samples_per_interval: spi,
+        path: margins.path,
+        worst_path,
+        worst_control_path,
+        worst_bound: margins.worst_bound,
+        resim_max_deviation,
+        resim_final_error,
+        resim_completed: completed,
+        ode_error,
+        interval_margin: margins.interval,
+        hamiltonian: None,
+        verified: false,
+        failed: Vec::new(),
+    };
+    // judged against the default mesh tolerance; a caller with its own
+    // judges again
+    report.judge(crate::transcription::mesh::RefineSettings::default().tol);
+    report
+}
+
+/// Re-simulates `traj`'s dynamics from its initial state with its
+/// interpolated controls (Dormand-Prince 5(4), rtol 1e-9): the largest
+/// deviation from the collocated states relative to each state's scale,
+/// the final-state error per state, and whether the integrator reached tf.
+fn resimulate(model: &dyn OcpModel, traj: &Trajectory) -> (f64, Vec<f64>, bool) {
+    let info = model.info();
+    let d = info.dims();
+    let (t0, tf) = (traj.t0, traj.tf);
+    let span = tf - t0;
+    let mut out = vec![0.0; d.point_outputs()];
+    let mut z = Vec::with_capacity(d.point_inputs());
     let scale: Vec<f64> = info
         .states
         .iter()
@@ -546,26 +573,7 @@ pub fn verify(
         .map(|i| (x[i] - traj.final_state[i]).abs())
         .collect();
 
-    let ode_error = ode_errors(model, traj);
-    let mut report = VerificationReport {
-        samples_per_interval: spi,
-        path: margins.path,
-        worst_path,
-        worst_control_path,
-        worst_bound: margins.worst_bound,
-        resim_max_deviation: dev,
-        resim_final_error,
-        resim_completed: completed,
-        ode_error,
-        interval_margin: margins.interval,
-        hamiltonian: None,
-        verified: false,
-        failed: Vec::new(),
-    };
-    // judged against the default mesh tolerance; a caller with its own
-    // judges again
-    report.judge(crate::transcription::mesh::RefineSettings::default().tol);
-    report
+    (dev, resim_final_error, completed)
 }
 
 /// The relative ODE error of each interval: the state from an accurate

@@ -316,14 +316,13 @@ impl Gpm<'_> {
             for (slot, &(_, local, dt, _)) in t_map.iter_mut().zip(ch.first()) {
                 *slot = (local, dt);
             }
-            let map = |i: usize| -> ([(usize, f64); MAX_TIME_VARS], usize) {
-                if i < t_col {
-                    let mut one = [(0, 0.0); MAX_TIME_VARS];
-                    one[0] = (i, 1.0);
-                    (one, 1)
-                } else {
-                    (t_map, ch.n1)
+            let map = |i: usize| {
+                NodeMap {
+                    t_col,
+                    t_map,
+                    n1: ch.n1,
                 }
+                .of(i)
             };
             for (&(i, j), &h) in ph.entries.iter().zip(hz.iter()) {
                 let (mi, ni) = map(i);
@@ -341,42 +340,14 @@ impl Gpm<'_> {
             if ch.n1 == 0 {
                 continue;
             }
-            // the terms of A's and t's derivatives in the time variables
             jv.resize(pj.nnz(), 0.0);
             self.model.point_jacobian(&w.z, &mut jv);
-            // g: gradient of sum_o omega_o out_o in the element's variables;
-            // dt_w: sum_o weight_o d out_o / d t
-            let mut g = vec![0.0; nv];
-            let mut dt_w = 0.0;
-            for (&(r, c), v) in pj.entries.iter().zip(jv.iter()) {
-                if omega[r] != 0.0 {
-                    let (mc, nc) = map(c);
-                    for &(a, ca) in &mc[..nc] {
-                        g[a] += omega[r] * ca * v;
-                    }
-                }
-                if c == t_col {
-                    dt_w += weights[r] * v;
-                }
-            }
-            let mut a_v = vec![0.0; nv];
-            for &(_, local, _, da) in ch.first() {
-                a_v[local] += da;
-            }
-            for a in 0..nv {
-                for b in 0..nv {
-                    hv[a * nv + b] += a_v[a] * g[b] + g[a] * a_v[b];
-                }
-            }
-            if ch.n2 > 0 {
-                let value: f64 = (0..n_out).map(|o| omega[o] * w.out[o]).sum();
-                for &(si, sj, d2t, d2a) in ch.second() {
-                    let (a, b) = (ch.first[si].1, ch.first[sj].1);
-                    let v = d2a * value + d2t * dt_w;
-                    hv[a * nv + b] += v;
-                    hv[b * nv + a] += v;
-                }
-            }
+            let z_map = NodeMap {
+                t_col,
+                t_map,
+                n1: ch.n1,
+            };
+            time_terms(hv, nv, &ch, &z_map, (&omega, &weights, &w.out), pj, &jv);
         }
         w.hz = hz;
         w.weights = weights;
@@ -415,5 +386,72 @@ impl Gpm<'_> {
             })?;
         }
         Ok(())
+    }
+}
+
+/// Where a point input `z_i` goes in a node's Hessian element: the node's
+/// own variables one to one, `t` to the time variables by `dt/dv`.
+struct NodeMap {
+    t_col: usize,
+    t_map: [(usize, f64); MAX_TIME_VARS],
+    n1: usize,
+}
+
+impl NodeMap {
+    fn of(&self, i: usize) -> ([(usize, f64); MAX_TIME_VARS], usize) {
+        if i < self.t_col {
+            let mut one = [(0, 0.0); MAX_TIME_VARS];
+            one[0] = (i, 1.0);
+            (one, 1)
+        } else {
+            (self.t_map, self.n1)
+        }
+    }
+}
+
+/// The Hessian terms of one node from its time variables (`nv` by `nv`
+/// into `hv`): `A_v g' + g A_v'` with `g` the gradient of `sum_o omega_o
+/// out_o`, and the second derivatives of `A` and `t` (bilinear in `t0`,
+/// `tf` and free breaks) times `sum_o omega_o out_o` and `sum_o weight_o d
+/// out_o / d t`.
+fn time_terms(
+    hv: &mut [f64],
+    nv: usize,
+    ch: &Chain,
+    map: &NodeMap,
+    (omega, weights, out): (&[f64], &[f64], &[f64]),
+    pj: &crate::problem::SparsityPattern,
+    jv: &[f64],
+) {
+    let mut g = vec![0.0; nv];
+    let mut dt_w = 0.0;
+    for (&(r, c), v) in pj.entries.iter().zip(jv.iter()) {
+        if omega[r] != 0.0 {
+            let (mc, nc) = map.of(c);
+            for &(a, ca) in &mc[..nc] {
+                g[a] += omega[r] * ca * v;
+            }
+        }
+        if c == map.t_col {
+            dt_w += weights[r] * v;
+        }
+    }
+    let mut a_v = vec![0.0; nv];
+    for &(_, local, _, da) in ch.first() {
+        a_v[local] += da;
+    }
+    for a in 0..nv {
+        for b in 0..nv {
+            hv[a * nv + b] += a_v[a] * g[b] + g[a] * a_v[b];
+        }
+    }
+    if ch.n2 > 0 {
+        let value: f64 = omega.iter().zip(out).map(|(w, o)| w * o).sum();
+        for &(si, sj, d2t, d2a) in ch.second() {
+            let (a, b) = (ch.first[si].1, ch.first[sj].1);
+            let v = d2a * value + d2t * dt_w;
+            hv[a * nv + b] += v;
+            hv[b * nv + a] += v;
+        }
     }
 }
