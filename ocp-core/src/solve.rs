@@ -297,19 +297,11 @@ pub fn solve_refined(
         let stalled = sol.status == crate::sqp::SqpStatus::LineSearchFailed
             && sol.max_violation <= opts.sqp.constr_tol
             && last_good.is_some();
-        // a mesh that holds controls at their bounds from a wrong reading
-        // of the switches may have no solution: the same mesh is solved
-        // again with every control free, from the last good solution, and
-        // the refinement goes on without switches
-        if !sol.status.is_success() && !stalled && use_switches && opts.mesh.holds_controls() {
-            if let Some((good, _)) = &last_good {
+        let retry = !sol.status.is_success() && !stalled && use_switches;
+        if let Some((good, _)) = last_good.as_ref().filter(|_| retry) {
+            if let Some(m) = freed(&opts.mesh, &sol, refinements(&history), observer) {
                 use_switches = false;
-                observer.observe(&Event::MeshNote(&format!(
-                    "mesh {:>2}: the solve holding the controls at their bounds ended {}; solving it again with the controls free",
-                    refinements(&history),
-                    sol.status
-                )));
-                opts.mesh = opts.mesh.without_holds();
+                opts.mesh = m;
                 let warm = trajectory_guess(good.trajectory.clone());
                 (gpm, sol) = solve_keep(model, &warm, &opts, qp, observer)?;
                 sol_tol = opts.sqp.tol;
@@ -387,6 +379,26 @@ pub fn solve_refined(
             last_good = Some((previous, previous_tol));
         }
     }
+}
+
+/// A mesh that holds controls at their bounds from a wrong reading of the
+/// switches may have no solution: `mesh` with every control free, to be
+/// solved again from the last good solution (the refinement then goes on
+/// without switches), said to `observer`; `None` when `mesh` holds none.
+fn freed(
+    mesh: &Mesh,
+    failed: &OcpSolution,
+    number: usize,
+    observer: &dyn Observer,
+) -> Option<Mesh> {
+    if !mesh.holds_controls() {
+        return None;
+    }
+    observer.observe(&Event::MeshNote(&format!(
+        "mesh {number:>2}: the solve holding the controls at their bounds ended {}; solving it again with the controls free",
+        failed.status
+    )));
+    Some(mesh.without_holds())
 }
 
 /// Tells `observer` of the last mesh of `history`, solved on `mesh`.
