@@ -417,6 +417,9 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             Rule::EOI | Rule::constants | Rule::states | Rule::dynamics | Rule::objective
         )
     });
+    if let Some(d) = not_yet_supported(text, pos, word, at_top_level, next_char) {
+        return d;
+    }
     if at_top_level && !word.is_empty() && !KEYWORDS.contains(&word) {
         let mut d = Diagnostic::error(
             "P006",
@@ -473,6 +476,74 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         format!("expected {}, found {found}", join_or(&wanted))
     };
     Diagnostic::error("P000", here, msg).with_label("unexpected here")
+}
+
+/// P010: a construct of a later version of the language (docs/ocp-language.md
+/// section 4), named, where the parser would only say what it expected.
+fn not_yet_supported(
+    text: &str,
+    pos: usize,
+    word: &str,
+    at_top_level: bool,
+    next_char: Option<char>,
+) -> Option<Diagnostic> {
+    let span = Span::new(pos, pos + word.len().max(1));
+    if at_top_level && (word == "phase" || word == "link") {
+        let what = if word == "phase" {
+            "`phase` blocks (problems in several phases)"
+        } else {
+            "`link` blocks (constraints between phases)"
+        };
+        return Some(
+            Diagnostic::error("P010", span, format!("{what} are not supported yet"))
+                .with_label("a later version of the language")
+                .with_help(
+                    "a file is one phase; two phases can be written as one on a normalized \
+                     clock, with a copy of the states per phase joined in `boundary`",
+                ),
+        );
+    }
+    // `q[1..3]` in a declaration block
+    let block = enclosing_block(text, pos);
+    let declares = ["states", "controls", "variables", "parameters"].contains(&block);
+    if declares && next_char == Some('[') {
+        let name_start = text[..pos]
+            .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+            .map_or(0, |p| p + 1);
+        let name = &text[name_start..pos];
+        return Some(
+            Diagnostic::error(
+                "P010",
+                Span::new(name_start, pos + 1),
+                format!("vector {block} (`{name}[...]`) are not supported yet"),
+            )
+            .with_label("a later version of the language")
+            .with_help(format!(
+                "declare one name per component, as `{name}1; {name}2; {name}3;`"
+            )),
+        );
+    }
+    None
+}
+
+/// The keyword of the innermost `{` block open at `pos` ("" at the top level).
+fn enclosing_block(text: &str, pos: usize) -> &str {
+    let mut depth = 0usize;
+    for (i, c) in text[..pos].char_indices().rev() {
+        match c {
+            '}' => depth += 1,
+            '{' if depth > 0 => depth -= 1,
+            '{' => {
+                let before = text[..i].trim_end();
+                let start = before
+                    .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                    .map_or(0, |p| p + 1);
+                return &before[start..];
+            }
+            _ => {}
+        }
+    }
+    ""
 }
 
 fn line_of(text: &str, pos: usize) -> (usize, usize) {
