@@ -288,3 +288,37 @@ fn a_solution_on_free_breaks_is_read_on_the_mesh_it_solved_for() {
     assert!(solved.intervals[1].free_start && solved.intervals[2].free_start);
     assert_eq!(solved.intervals[0].end, 0.25);
 }
+
+#[test]
+fn multipliers_mapped_onto_the_same_mesh_come_back() {
+    // a solution's costates and path multipliers, interpolated at the same
+    // nodes and mapped back through the costate mapping, are its own
+    // multipliers up to the interpolation of the costate at each
+    // interval's end (linear between the nodes on either side: the
+    // brachistochrone's costates are smooth)
+    use ocp::core::observe::Silent;
+    use ocp::core::sqp::{solve_from, SqpSettings};
+    let m = model("brachistochrone.ocp");
+    let mut gpm = Gpm::try_new(&m, Mesh::uniform(3, 12), &GpmSettings::default()).unwrap();
+    let x0 = gpm.initial_point(&default_guess(&m)).unwrap();
+    gpm.scale_rows_at(&x0);
+    let mut qp = ocp::core::qp::solver_for(ocp::core::settings::QpBackend::Ipm).unwrap();
+    let r = solve_from(
+        &gpm,
+        &x0,
+        None,
+        &SqpSettings::default(),
+        qp.as_mut(),
+        &Silent,
+    );
+    assert!(r.status.is_success(), "{}", r.status);
+    let mapped = gpm.multipliers_from(&gpm, &r.x, &r.lambda, &r.x);
+    let big = r.lambda.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for (i, (a, b)) in mapped.iter().zip(&r.lambda).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-3 * big,
+            "{}: mapped {a} against {b} (largest {big})",
+            gpm.constraint_name(i)
+        );
+    }
+}

@@ -84,12 +84,30 @@ fn solve_keep<'m>(
     qp: &mut dyn QpSolver,
     observer: &dyn Observer,
 ) -> Result<(Gpm<'m>, OcpSolution), TranscriptionError> {
+    solve_warm(model, guess, None, options, qp, observer)
+}
+
+/// [`solve_keep`], with the multipliers of a previous solution (on the
+/// transcription it was solved on) mapped onto the new mesh as the SQP's
+/// first multipliers.
+fn solve_warm<'m>(
+    model: &'m dyn OcpModel,
+    guess: &InitialGuess,
+    previous: Option<(&Gpm, &OcpSolution)>,
+    options: &SolveOptions,
+    qp: &mut dyn QpSolver,
+    observer: &dyn Observer,
+) -> Result<(Gpm<'m>, OcpSolution), TranscriptionError> {
     let mut gpm = Gpm::try_new(model, options.mesh.clone(), &options.gpm)?;
     let x0 = gpm.initial_point(guess)?;
     if options.gpm.scaling {
         gpm.scale_rows_at(&x0);
     }
-    let r = sqp::solve_from(&gpm, &x0, None, &options.sqp, qp, observer);
+    let lambda0 = previous
+        .filter(|(g, s)| s.sqp.lambda.len() == g.layout.m && s.sqp.x.len() == g.layout.n)
+        .map(|(g, s)| gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0))
+        .filter(|l| l.iter().all(|v| v.is_finite()));
+    let r = sqp::solve_from(&gpm, &x0, lambda0.as_deref(), &options.sqp, qp, observer);
     let sol = solution_of(&gpm, r);
     Ok((gpm, sol))
 }
@@ -368,7 +386,7 @@ pub fn solve_refined(
         // is no better a start than the original guess
         let (next_gpm, next_sol) = if history.last().is_some_and(|h| h.max_ode_error < 1.0) {
             let warm = trajectory_guess(sol.trajectory.clone());
-            solve_keep(model, &warm, &opts, qp, observer)?
+            solve_warm(model, &warm, Some((&gpm, &sol)), &opts, qp, observer)?
         } else {
             solve_keep(model, guess, &opts, qp, observer)?
         };

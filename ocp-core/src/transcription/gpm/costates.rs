@@ -100,3 +100,132 @@ impl Gpm<'_> {
         }
     }
 }
+
+/// A solution's multipliers as functions of time, to start another mesh
+/// from: the costate estimates and the path multipliers per unit of
+/// normalized time, at the LG points in time order.
+struct MultiplierProfile {
+    t: Vec<f64>,
+    costate: Vec<Vec<f64>>,
+    path_density: Vec<Vec<f64>>,
+    costate_final: Vec<f64>,
+}
+
+impl MultiplierProfile {
+    /// Linear interpolation at `t` (constant beyond the first and last
+    /// points; the final costate at `tf`).
+    fn at(&self, t: f64, tf: f64) -> (Vec<f64>, Vec<f64>) {
+        let n = self.t.len();
+        let j = self.t.partition_point(|&s| s < t);
+        let lerp = |a: &[f64], b: &[f64], w: f64| -> Vec<f64> {
+            a.iter().zip(b).map(|(x, y)| x + w * (y - x)).collect()
+        };
+        if j == 0 {
+            return (self.costate[0].clone(), self.path_density[0].clone());
+        }
+        if j == n {
+            // between the last point and tf the costate goes to its final value
+            let span = tf - self.t[n - 1];
+            let w = if span > 0.0 {
+                ((t - self.t[n - 1]) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            return (
+                lerp(&self.costate[n - 1], &self.costate_final, w),
+                self.path_density[n - 1].clone(),
+            );
+        }
+        let w = (t - self.t[j - 1]) / (self.t[j] - self.t[j - 1]).max(f64::MIN_POSITIVE);
+        (
+            lerp(&self.costate[j - 1], &self.costate[j], w),
+            lerp(&self.path_density[j - 1], &self.path_density[j], w),
+        )
+    }
+}
+
+impl Gpm<'_> {
+    /// The profile of the multipliers `lambda_scaled` at the scaled point
+    /// `x_scaled` (without the sign of `maximize`: the NLP's own).
+    fn multiplier_profile(&self, x_scaled: &[f64], lambda_scaled: &[f64]) -> MultiplierProfile {
+        let l = &self.layout;
+        let x = self.unscale(x_scaled);
+        let lam = self.multipliers_unscaled(lambda_scaled);
+        let mut p = MultiplierProfile {
+            t: Vec::new(),
+            costate: Vec::new(),
+            path_density: Vec::new(),
+            costate_final: (0..l.nx)
+                .map(|c| -lam[l.quadrature_row(l.intervals() - 1, c)])
+                .collect(),
+        };
+        for nd in &self.nodes {
+            let (a, b) = self.span(&x, nd.k);
+            let wq = nd.w * (b - a);
+            p.t.push(self.time_at(&x, self.frac_at(&x, nd)));
+            p.costate.push(
+                (0..l.nx)
+                    .map(|c| {
+                        -(lam[l.defect_row(nd.k, nd.i, c)] / nd.w + lam[l.quadrature_row(nd.k, c)])
+                    })
+                    .collect(),
+            );
+            p.path_density.push(
+                (0..l.n_path)
+                    .map(|q| lam[l.path_row(nd.k, nd.i, q)] / wq)
+                    .collect(),
+            );
+        }
+        p
+    }
+
+    /// Multipliers for this transcription's rows (scaled, as the SQP takes
+    /// them) at its scaled point `x_scaled`, from the solution
+    /// `(prev_x, prev_lambda)` of the same model on the mesh of `prev`: the
+    /// costates and the path multipliers per unit of time interpolated at
+    /// the new nodes and mapped back through the costate mapping, the
+    /// integral and boundary multipliers as they were. A refined mesh's
+    /// first QP then sees the Lagrangian's curvature instead of the
+    /// objective's alone.
+    pub fn multipliers_from(
+        &self,
+        prev: &Gpm,
+        prev_x: &[f64],
+        prev_lambda: &[f64],
+        x_scaled: &[f64],
+    ) -> Vec<f64> {
+        let l = &self.layout;
+        let profile = prev.multiplier_profile(prev_x, prev_lambda);
+        let prev_lam = prev.multipliers_unscaled(prev_lambda);
+        let x = self.unscale(x_scaled);
+        let (_, tf) = self.ends(&x);
+        let mut lam = vec![0.0; l.m];
+        for k in 0..l.intervals() {
+            // mu_k = -lambda at the interval's end (lambda(tf) = -mu_K)
+            let (a, b) = self.span(&x, k);
+            let (end, _) = profile.at(self.time_at(&x, b), tf);
+            for c in 0..l.nx {
+                lam[l.quadrature_row(k, c)] = -end[c];
+            }
+            for nd in self.nodes.iter().filter(|nd| nd.k == k) {
+                let (costate, density) = profile.at(self.time_at(&x, self.frac_at(&x, nd)), tf);
+                for c in 0..l.nx {
+                    lam[l.defect_row(k, nd.i, c)] = -nd.w * (costate[c] - end[c]);
+                }
+                for q in 0..l.n_path {
+                    lam[l.path_row(k, nd.i, q)] = density[q] * nd.w * (b - a);
+                }
+            }
+        }
+        for j in 0..l.nq {
+            lam[l.integral_row(j)] = prev_lam[prev.layout.integral_row(j)];
+        }
+        for bnd in 0..l.n_boundary {
+            lam[l.boundary_row(bnd)] = prev_lam[prev.layout.boundary_row(bnd)];
+        }
+        lam.iter()
+            .zip(&self.row_scale)
+            .map(|(v, s)| v * self.obj_scale / s)
+            .collect()
+    }
+}
