@@ -40,6 +40,13 @@ fn bryson_denham_state_constrained() {
     check("bryson_denham", 4.0, 1e-6);
 }
 
+/// Asserts that `j` has one solved switch, within `tol` of `t`.
+fn assert_one_switch(j: &serde_json::Value, t: f64, tol: f64) {
+    let sw = switches(j);
+    assert_eq!(sw.len(), 1, "{sw:?}");
+    assert!((sw[0].1 - t).abs() < tol, "{sw:?}");
+}
+
 /// The solved switches in `j` (`summary.json`'s `mesh.switches`) as
 /// `(control, t)`.
 fn switches(j: &serde_json::Value) -> Vec<(String, f64)> {
@@ -63,9 +70,7 @@ fn double_integrator_minimum_time_bang_bang() {
     // bounds on either side, where the polynomials are then exact: only
     // the solver's tolerance remains
     let j = check("double_integrator_time", 2.0, 1e-9);
-    let sw = switches(&j);
-    assert_eq!(sw.len(), 1, "{sw:?}");
-    assert!((sw[0].1 - 1.0).abs() < 1e-8, "{sw:?}");
+    assert_one_switch(&j, 1.0, 1e-8);
 }
 
 #[test]
@@ -85,9 +90,7 @@ fn a_switch_is_solved_for_on_a_mesh_of_at_most_twenty_points() {
         .map(|p| p.as_u64().unwrap())
         .sum();
     assert!(points <= 20, "{points} points");
-    let sw = switches(&j);
-    assert_eq!(sw.len(), 1, "{sw:?}");
-    assert!((sw[0].1 - 1.0).abs() < 1e-8, "{sw:?}");
+    assert_one_switch(&j, 1.0, 1e-8);
     assert!((j["objective"].as_f64().unwrap() - 2.0).abs() < 1e-8);
 }
 
@@ -96,9 +99,7 @@ fn double_integrator_maximum_distance() {
     // x(1) = 1/4 (analytic, accelerate then brake at t = 1/2), the switch
     // solved for as above
     let j = check("double_integrator_reach", 0.25, 1e-9);
-    let sw = switches(&j);
-    assert_eq!(sw.len(), 1, "{sw:?}");
-    assert!((sw[0].1 - 0.5).abs() < 1e-8, "{sw:?}");
+    assert_one_switch(&j, 0.5, 1e-8);
 }
 
 #[test]
@@ -117,9 +118,7 @@ fn moon_lander_minimum_fuel() {
     // digits
     let j = check("moon_lander", 8.783_100_656_5, 1e-10);
     assert!((j["statics"]["tf"].as_f64().unwrap() - 4.239_437_910_3).abs() < 1e-9);
-    let sw = switches(&j);
-    assert_eq!(sw.len(), 1, "{sw:?}");
-    assert!((sw[0].1 - 1.311_737_691_5).abs() < 1e-9, "{sw:?}");
+    assert_one_switch(&j, 1.311_737_691_5, 1e-9);
 }
 
 #[test]
@@ -196,9 +195,7 @@ fn moon_lander_with_mass_maximum_final_mass() {
     let j = check("moon_lander_mass", 0.395_354_36, 1.5e-8);
     assert!((j["statics"]["tf"].as_f64().unwrap() - 1.396_808_09).abs() < 1e-8);
     // the switch, solved for (shooting: 0.23925911)
-    let sw = switches(&j);
-    assert_eq!(sw.len(), 1, "{sw:?}");
-    assert!((sw[0].1 - 0.239_259_11).abs() < 1e-8, "{sw:?}");
+    assert_one_switch(&j, 0.239_259_11, 1e-8);
 }
 
 #[test]

@@ -308,6 +308,8 @@ fn dynamics(
 
 struct DenseMargins {
     path: Vec<Margin>,
+    /// See [`controls_only`].
+    state_free: Vec<bool>,
     worst_bound: Option<Margin>,
     interval: Vec<f64>,
     interval_state: Vec<Vec<f64>>,
@@ -401,6 +403,7 @@ fn dense_margins(model: &dyn OcpModel, traj: &Trajectory, spi: usize) -> DenseMa
     }
     DenseMargins {
         path,
+        state_free,
         worst_bound,
         interval,
         interval_state,
@@ -417,12 +420,11 @@ pub fn verify(
 ) -> VerificationReport {
     let spi = samples_per_interval.max(2);
     let margins = dense_margins(model, traj, spi);
-    let state_free = controls_only(model);
     let worst_of = |controls: bool| {
         margins
             .path
             .iter()
-            .zip(&state_free)
+            .zip(&margins.state_free)
             .filter(|(_, &f)| f == controls)
             .map(|(m, _)| m)
             .min_by(|a, b| a.margin.total_cmp(&b.margin))

@@ -398,7 +398,8 @@ impl Mesh {
     /// The mesh with a free break at each jump from one bound to the other
     /// of a control that is bang-bang throughout (a control with interior
     /// arcs is left to [`Mesh::refine`]: the objective hardly depends on
-    /// where its arcs end, and the SQP creeps there): a break already
+    /// where its arcs end, so a free break there leaves the NLP nearly
+    /// singular in it): a break already
     /// between the two nodes on either side of a jump is made free, else a
     /// new free break splits the interval at the jump's estimate (jumps of
     /// several controls between the same nodes share one, at their mean).

@@ -133,9 +133,12 @@ impl Structure {
                         .iter()
                         .any(|s| s.control == c && f > s.bracket.0 && f < s.bracket.1)
                 };
+                // the nodes are in time order: those in [start, end]
+                let from = self.fracs.partition_point(|&f| f < start);
+                let to = self.fracs.partition_point(|&f| f <= end);
                 let mut seen = None;
-                for (f, cls) in self.fracs.iter().zip(&self.classes[c]) {
-                    if *f < start || *f > end || in_jump(*f) {
+                for (f, cls) in self.fracs[from..to].iter().zip(&self.classes[c][from..to]) {
+                    if in_jump(*f) {
                         continue;
                     }
                     match (seen, cls) {
@@ -207,7 +210,6 @@ fn switches_of(control: usize, series: &[(f64, f64)], classes: &[Class], mid: f6
         }
         // where the samples between the two runs cross the middle
         let (a, b) = (last, nfirst);
-        // where the values cross the middle
         let frac = (a..b)
             .find_map(|i| {
                 let ((f0, u0), (f1, u1)) = (series[i], series[i + 1]);

@@ -43,6 +43,23 @@ impl Costates {
 }
 
 impl Gpm<'_> {
+    /// The costate at node `nd` from the unscaled multipliers `lam`:
+    /// `-(nu / w_i + mu_k)`, without the sign of `maximize`.
+    fn costate_at(&self, lam: &[f64], nd: &Node) -> Vec<f64> {
+        let l = &self.layout;
+        (0..l.nx)
+            .map(|c| -(lam[l.defect_row(nd.k, nd.i, c)] / nd.w + lam[l.quadrature_row(nd.k, c)]))
+            .collect()
+    }
+
+    /// The costate at tf, `-mu_K`, without the sign of `maximize`.
+    fn final_costate(&self, lam: &[f64]) -> Vec<f64> {
+        let l = &self.layout;
+        (0..l.nx)
+            .map(|c| -lam[l.quadrature_row(l.intervals() - 1, c)])
+            .collect()
+    }
+
     /// Costates and Hamiltonian at the LG points from a scaled NLP point and
     /// its constraint multipliers (`L = f + lambda'c`).
     ///
@@ -74,10 +91,7 @@ impl Gpm<'_> {
         let mut z = Vec::new();
         let (mut t, mut lambda, mut hamiltonian) = (vec![], vec![], vec![]);
         for nd in &self.nodes {
-            let w = self.intervals[nd.k].w[nd.i - 1];
-            let lk: Vec<f64> = (0..l.nx)
-                .map(|c| -(lam[l.defect_row(nd.k, nd.i, c)] / w + lam[l.quadrature_row(nd.k, c)]))
-                .collect();
+            let lk = self.costate_at(&lam, nd);
             self.fill_z(&x, nd, &mut z);
             self.model.point(&z, &mut out);
             let h: f64 = (0..l.nx).map(|c| lk[c] * out[c]).sum::<f64>()
@@ -88,13 +102,10 @@ impl Gpm<'_> {
             lambda.push(lk.iter().map(|v| sign * v).collect());
             hamiltonian.push(sign * h);
         }
-        let kl = l.intervals() - 1;
         Costates {
             t,
             lambda,
-            lambda_final: (0..l.nx)
-                .map(|c| -sign * lam[l.quadrature_row(kl, c)])
-                .collect(),
+            lambda_final: self.final_costate(&lam).iter().map(|v| sign * v).collect(),
             hamiltonian,
             autonomous,
         }
@@ -155,21 +166,13 @@ impl Gpm<'_> {
             t: Vec::new(),
             costate: Vec::new(),
             path_density: Vec::new(),
-            costate_final: (0..l.nx)
-                .map(|c| -lam[l.quadrature_row(l.intervals() - 1, c)])
-                .collect(),
+            costate_final: self.final_costate(&lam),
         };
         for nd in &self.nodes {
             let (a, b) = self.span(&x, nd.k);
             let wq = nd.w * (b - a);
             p.t.push(self.time_at(&x, self.frac_at(&x, nd)));
-            p.costate.push(
-                (0..l.nx)
-                    .map(|c| {
-                        -(lam[l.defect_row(nd.k, nd.i, c)] / nd.w + lam[l.quadrature_row(nd.k, c)])
-                    })
-                    .collect(),
-            );
+            p.costate.push(self.costate_at(&lam, nd));
             p.path_density.push(
                 (0..l.n_path)
                     .map(|q| lam[l.path_row(nd.k, nd.i, q)] / wq)
@@ -200,21 +203,24 @@ impl Gpm<'_> {
         let x = self.unscale(x_scaled);
         let (_, tf) = self.ends(&x);
         let mut lam = vec![0.0; l.m];
-        for k in 0..l.intervals() {
-            // mu_k = -lambda at the interval's end (lambda(tf) = -mu_K)
-            let (a, b) = self.span(&x, k);
-            let (end, _) = profile.at(self.time_at(&x, b), tf);
+        // mu_k = -lambda at the interval's end (lambda(tf) = -mu_K)
+        let ends: Vec<Vec<f64>> = (0..l.intervals())
+            .map(|k| profile.at(self.time_at(&x, self.span(&x, k).1), tf).0)
+            .collect();
+        for (k, end) in ends.iter().enumerate() {
             for c in 0..l.nx {
                 lam[l.quadrature_row(k, c)] = -end[c];
             }
-            for nd in self.nodes.iter().filter(|nd| nd.k == k) {
-                let (costate, density) = profile.at(self.time_at(&x, self.frac_at(&x, nd)), tf);
-                for c in 0..l.nx {
-                    lam[l.defect_row(k, nd.i, c)] = -nd.w * (costate[c] - end[c]);
-                }
-                for q in 0..l.n_path {
-                    lam[l.path_row(k, nd.i, q)] = density[q] * nd.w * (b - a);
-                }
+        }
+        for nd in &self.nodes {
+            let (a, b) = self.span(&x, nd.k);
+            let end = &ends[nd.k];
+            let (costate, density) = profile.at(self.time_at(&x, self.frac_at(&x, nd)), tf);
+            for c in 0..l.nx {
+                lam[l.defect_row(nd.k, nd.i, c)] = -nd.w * (costate[c] - end[c]);
+            }
+            for q in 0..l.n_path {
+                lam[l.path_row(nd.k, nd.i, q)] = density[q] * nd.w * (b - a);
             }
         }
         for j in 0..l.nq {
