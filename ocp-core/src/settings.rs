@@ -110,6 +110,12 @@ pub struct Settings {
     /// `output`: a file the solution is written to after the solve, as
     /// `solution.json` when the name ends in `.json`, else as CSV.
     pub output: Option<String>,
+    /// `candidates`: corridors the PSO seed solves from, in place of its
+    /// block's `candidates` (default unset: the block's).
+    pub candidates: Option<usize>,
+    /// `threads`: threads for the seeder's swarms and the candidates'
+    /// solves (default unset: one per core). The answer does not depend on it.
+    pub threads: Option<usize>,
 }
 
 impl Default for Settings {
@@ -124,6 +130,8 @@ impl Default for Settings {
             refine: RefineSettings::default(),
             print_level: 1,
             output: None,
+            candidates: None,
+            threads: None,
         }
     }
 }
@@ -177,6 +185,8 @@ const SCHEMA: &[(&str, Kind)] = &[
     ("second_order", Kind::Choice(&["check", "none"])),
     ("control_penalty", Kind::NonNegative),
     ("elastic_penalty", Kind::Positive),
+    ("candidates", Kind::Int(1)),
+    ("threads", Kind::Int(1)),
 ];
 
 impl Settings {
@@ -283,6 +293,8 @@ impl Settings {
             "max_mesh_iter" => self.refine.max_iter = n as usize,
             "switches" => self.refine.switches = t != "off",
             "output" => self.output = Some(t.to_string()),
+            "candidates" => self.candidates = Some(n as usize),
+            "threads" => self.threads = Some(n as usize),
             _ => unreachable!("every key of SCHEMA is set above"),
         }
         Ok(())
@@ -297,6 +309,15 @@ impl Settings {
         };
         if self.nodes < 2 {
             return Err(invalid("nodes", "'nodes' must be at least 2".into()));
+        }
+        if self.candidates == Some(0) {
+            return Err(invalid(
+                "candidates",
+                "'candidates' must be at least 1".into(),
+            ));
+        }
+        if self.threads == Some(0) {
+            return Err(invalid("threads", "'threads' must be at least 1".into()));
         }
         if self.segments == Some(0) {
             return Err(invalid("segments", "'segments' must be at least 1".into()));

@@ -35,6 +35,17 @@ pub struct PsoSettings {
     /// the SQP refines the path, the seed only has to find its corridor,
     /// and a looser fraction lets swarms stop in worse corridors).
     pub stall_tol: f64,
+    /// Seeds to solve from, side by side, keeping the best answer: the best
+    /// path, the straight-line guess, the path with its heading held, the
+    /// clamped cubic, then the best paths of further corridors (default 3;
+    /// 1 is the best path alone).
+    #[serde(default = "three")]
+    pub candidates: usize,
+    /// Threads the swarms run on (`None`: one per core, at most one per
+    /// swarm). Each swarm's path depends only on its seed, so the result
+    /// is the same on any number.
+    #[serde(default)]
+    pub threads: Option<usize>,
     /// Wall-clock seconds after which every swarm stops with its best path
     /// so far (`None`: no limit). Only a limit that is reached makes the
     /// seed depend on the machine's speed.
@@ -60,6 +71,12 @@ impl Default for PsoSettings {
             stall: 30,
             stall_tol: 1e-3,
             time_limit: None,
+            candidates: 3,
+            threads: None,
         }
     }
+}
+
+fn three() -> usize {
+    3
 }

@@ -1,5 +1,7 @@
 //! Initial guesses for the transcription.
 
+pub mod corridor;
+pub mod path;
 pub mod pso;
 
 use crate::problem::{OcpModel, VariableInfo};

@@ -4,6 +4,8 @@
 //! cubic spline in arc length and sampled as the initial guess. It knows
 //! nothing of obstacles: whatever the path constraints say is what it avoids.
 
+use super::corridor::{BlockMap, Class};
+use super::path::{PathSamples, PathSpline};
 use super::{default_guess, InitialGuess};
 use crate::observe::PsoReport;
 use crate::problem::{OcpModel, SeedSpec, TimeEnd};
@@ -34,6 +36,7 @@ impl PsoSettings {
             "c2" => self.c2 = v,
             "penalty" => self.penalty = v,
             "speed" => self.speed = Some(v),
+            "candidates" => self.candidates = v as usize,
             _ => return false,
         }
         true
@@ -81,153 +84,18 @@ impl Rng {
     }
 }
 
-/// A natural cubic spline through points, parameterized by chord length.
-#[derive(Clone, Debug)]
-pub struct PathSpline {
-    s: Vec<f64>,
-    /// Per dimension: values and second derivatives at the knots.
-    coords: Vec<(Vec<f64>, Vec<f64>)>,
-}
-
-impl PathSpline {
-    pub fn through(points: &[Vec<f64>]) -> PathSpline {
-        PathSpline::clamped(points, None)
-    }
-
-    /// With `ends = Some((d0, d1))`, the first derivatives at both ends
-    /// (per dimension) are prescribed; otherwise the spline is natural.
-    pub fn clamped(points: &[Vec<f64>], ends: Option<(&[f64], &[f64])>) -> PathSpline {
-        let n = points.len();
-        let dim = points[0].len();
-        let mut s = vec![0.0; n];
-        for i in 1..n {
-            let d: f64 = (0..dim)
-                .map(|k| (points[i][k] - points[i - 1][k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            s[i] = s[i - 1] + d.max(1e-9);
-        }
-        let coords = (0..dim)
-            .map(|k| {
-                let y: Vec<f64> = points.iter().map(|p| p[k]).collect();
-                let m = second_derivatives(&s, &y, ends.map(|(a, b)| (a[k], b[k])));
-                (y, m)
-            })
-            .collect();
-        PathSpline { s, coords }
-    }
-
-    /// Chord-length parameter range.
-    pub fn span(&self) -> f64 {
-        *self.s.last().unwrap()
-    }
-
-    /// Position and first derivative at parameter `u` in `[0, span]`.
-    pub fn eval(&self, u: f64) -> (Vec<f64>, Vec<f64>) {
-        let dim = self.coords.len();
-        let (mut p, mut dp) = (vec![0.0; dim], vec![0.0; dim]);
-        self.eval_into(u, &mut p, &mut dp);
-        (p, dp)
-    }
-
-    /// [`PathSpline::eval`] into `p` and `dp` (one entry per dimension).
-    fn eval_into(&self, u: f64, p: &mut [f64], dp: &mut [f64]) {
-        let u = u.clamp(0.0, self.span());
-        let i = self
-            .s
-            .partition_point(|&x| x <= u)
-            .clamp(1, self.s.len() - 1);
-        let (s0, s1) = (self.s[i - 1], self.s[i]);
-        let h = s1 - s0;
-        let a = (s1 - u) / h;
-        let b = (u - s0) / h;
-        for (k, (y, m)) in self.coords.iter().enumerate() {
-            p[k] = a * y[i - 1]
-                + b * y[i]
-                + ((a * a * a - a) * m[i - 1] + (b * b * b - b) * m[i]) * h * h / 6.0;
-            dp[k] = (y[i] - y[i - 1]) / h
-                + (-(3.0 * a * a - 1.0) * m[i - 1] + (3.0 * b * b - 1.0) * m[i]) * h / 6.0;
-        }
-    }
-
-    /// `n + 1` samples (position, tangent) at equal parameter steps, and the
-    /// cumulative arc length at each, into `out` (its storage reused).
-    pub fn sample_into(&self, n: usize, out: &mut PathSamples) {
-        let dim = self.coords.len();
-        out.pos.resize((n + 1) * dim, 0.0);
-        out.tan.resize((n + 1) * dim, 0.0);
-        out.len.clear();
-        let mut total = 0.0;
-        for k in 0..=n {
-            let u = self.span() * k as f64 / n as f64;
-            let (done, rest) = out.pos.split_at_mut(k * dim);
-            let p = &mut rest[..dim];
-            self.eval_into(u, p, &mut out.tan[k * dim..(k + 1) * dim]);
-            if k > 0 {
-                let q = &done[(k - 1) * dim..];
-                total += p
-                    .iter()
-                    .zip(q)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
-            }
-            out.len.push(total);
-        }
-    }
-}
-
-/// Samples of a path: positions and tangents (`dim` values per sample, one
-/// sample after another) and the cumulative arc length at each.
-#[derive(Clone, Debug, Default)]
-pub struct PathSamples {
-    pub pos: Vec<f64>,
-    pub tan: Vec<f64>,
-    pub len: Vec<f64>,
-}
-
-/// Second derivatives at the knots of a cubic spline: natural ends, or
-/// clamped first derivatives `(d0, d1)`.
-fn second_derivatives(s: &[f64], y: &[f64], ends: Option<(f64, f64)>) -> Vec<f64> {
-    let n = s.len();
-    let (mut a, mut b, mut c, mut r) = (vec![0.0; n], vec![1.0; n], vec![0.0; n], vec![0.0; n]);
-    for i in 1..n - 1 {
-        let h0 = s[i] - s[i - 1];
-        let h1 = s[i + 1] - s[i];
-        a[i] = h0 / 6.0;
-        b[i] = (h0 + h1) / 3.0;
-        c[i] = h1 / 6.0;
-        r[i] = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
-    }
-    if let Some((d0, d1)) = ends {
-        let h = s[1] - s[0];
-        b[0] = h / 3.0;
-        c[0] = h / 6.0;
-        r[0] = (y[1] - y[0]) / h - d0;
-        let h = s[n - 1] - s[n - 2];
-        a[n - 1] = h / 6.0;
-        b[n - 1] = h / 3.0;
-        r[n - 1] = d1 - (y[n - 1] - y[n - 2]) / h;
-    }
-    // Thomas algorithm
-    for i in 1..n {
-        let w = a[i] / b[i - 1];
-        b[i] -= w * c[i - 1];
-        r[i] -= w * r[i - 1];
-    }
-    let mut m = vec![0.0; n];
-    m[n - 1] = r[n - 1] / b[n - 1];
-    for i in (0..n - 1).rev() {
-        m[i] = (r[i] - c[i] * m[i + 1]) / b[i];
-    }
-    m
-}
-
 /// The seeded guess, with what the swarm found.
 pub struct PsoSeed<'a> {
     pub guess: InitialGuess<'a>,
     /// The best path's waypoints (start, interior, end).
     pub waypoints: Vec<Vec<f64>>,
+    /// The same path with the heading left at the model's default guess
+    /// instead of along the path (for a seed block with a `heading`): a
+    /// vehicle that can move sideways may be faster not facing its way.
+    pub heading_held: Option<InitialGuess<'a>>,
+    /// Its corridor: the winding number around each blocked region (empty
+    /// when only one candidate was asked for).
+    pub class: Class,
     /// The best path's length, violation and fitness, and the swarms' time.
     pub report: PsoReport,
 }
@@ -245,6 +113,12 @@ const FITNESS_CHUNK: usize = 16;
 
 /// A particle's fitness: (fitness, path length, mean violation).
 type Fitness = (f64, f64, f64);
+
+/// Where a swarm ended: its best path and each particle's best.
+struct SwarmEnd {
+    best: (Vec<f64>, Fitness),
+    personal: Vec<(Vec<f64>, Fitness)>,
+}
 
 /// What the swarms search over, set up once from the model and the seed
 /// block: the plane, its box, the fixed ends and the other variables'
@@ -383,6 +257,57 @@ impl<'a> Swarm<'a> {
         }
     }
 
+    /// The plane's blocked regions: grid points where some path constraint
+    /// is violated with the other variables at their default guess halfway
+    /// along, at every one of four headings when the model has one (a
+    /// vehicle's hull blocks more at some headings than at others, and a
+    /// gap it can pass at one of them is open).
+    fn block_map(&self) -> BlockMap {
+        let info = self.model.info();
+        let d = info.dims();
+        let (ni, np, dim) = (d.point_inputs(), d.n_path, self.dim());
+        let (x, u) = &self.defaults[self.samples / 2];
+        let t = 0.5 * (self.t0 + self.tf0);
+        let headings: Vec<Option<f64>> = match self.heading {
+            Some(_) => (0..4).map(|k| Some(k as f64 * PI / 4.0)).collect(),
+            None => vec![None],
+        };
+        let lo = [self.lo[0], self.lo[1]];
+        let hi = [self.hi[0], self.hi[1]];
+        BlockMap::from_grid(lo, hi, |centres| {
+            let n = centres.len();
+            let mut blocked = vec![true; n];
+            let mut zs = vec![0.0; ni * n];
+            let mut out = vec![0.0; np * n];
+            for h in &headings {
+                for (k, c) in centres.iter().enumerate() {
+                    let z = &mut zs[k * ni..(k + 1) * ni];
+                    z[..d.nx].copy_from_slice(x);
+                    z[self.plane[0]] = c[0];
+                    z[self.plane[1]] = c[1];
+                    if dim == 3 {
+                        z[self.plane[2]] = 0.5 * (self.start[2] + self.end[2]);
+                    }
+                    if let (Some(i), Some(v)) = (self.heading, h) {
+                        z[i] = *v;
+                    }
+                    z[d.nx..d.nx + d.nu].copy_from_slice(u);
+                    z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&self.base.statics);
+                    z[d.nx + d.nu + d.ns] = t;
+                }
+                self.model.path_batch(&zs, &mut out);
+                for (k, b) in blocked.iter_mut().enumerate() {
+                    let g = &out[k * np..(k + 1) * np];
+                    *b &= g.iter().zip(&info.path).any(|(&g, c)| {
+                        let tol = 1e-9 * (1.0 + g.abs());
+                        !g.is_finite() || g < c.lower - tol || g > c.upper + tol
+                    });
+                }
+            }
+            blocked
+        })
+    }
+
     /// The fitness of a particle, or `None` once it is certain to be no
     /// better than `cutoff`: every violation term is >= 0 and is added in
     /// sample order, so the partial sum after each chunk of samples is a
@@ -474,7 +399,7 @@ impl<'a> Swarm<'a> {
     /// it found and their fitness. It stops at its iteration limit, after
     /// `stall` iterations without improvement, or at the time limit
     /// (counted from `started`; `timed_out` is then set).
-    fn run(&self, sw: usize, started: Instant, timed_out: &AtomicBool) -> (Vec<f64>, Fitness) {
+    fn run(&self, sw: usize, started: Instant, timed_out: &AtomicBool) -> SwarmEnd {
         let settings = &self.settings;
         let (dim, w, range) = (self.dim(), self.w, &self.range);
         let (n, nvar) = (settings.particles.max(2), w * dim);
@@ -567,22 +492,22 @@ impl<'a> Swarm<'a> {
                 break;
             }
         }
-        (gbest, gfit)
+        SwarmEnd {
+            best: (gbest, gfit),
+            personal: pbest.into_iter().zip(pfit).collect(),
+        }
     }
 
     /// Every swarm, side by side on the machine's cores, in swarm order.
     /// One swarm alone often settles on the first corridor it finds; a
     /// handful of them is far less sensitive to the seed for the same wall
     /// time on two cores.
-    fn run_all(
-        &self,
-        started: Instant,
-        timed_out: &AtomicBool,
-    ) -> Result<Vec<(Vec<f64>, Fitness)>, PsoError> {
+    fn run_all(&self, started: Instant, timed_out: &AtomicBool) -> Result<Vec<SwarmEnd>, PsoError> {
         let swarms = self.settings.swarms.max(1);
-        let threads = std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
+        let threads = self
+            .settings
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
             .clamp(1, swarms);
         if threads <= 1 {
             return Ok((0..swarms)
@@ -616,7 +541,8 @@ impl<'a> Swarm<'a> {
     /// plane's states at uniform speed along it, the heading along its
     /// tangent, the other variables at the default guess, and a free end
     /// time at length / speed. Also the path's points and length.
-    fn guess(self, best: &[f64]) -> (InitialGuess<'a>, Vec<Vec<f64>>, f64) {
+    /// With `along` false the heading is left at its default guess.
+    fn guess(&self, best: &[f64], along: bool) -> (InitialGuess<'a>, Vec<Vec<f64>>, f64) {
         let info = self.model.info();
         let (pts, spline) = self.spline_of(best);
         let mut path = PathSamples::default();
@@ -641,7 +567,7 @@ impl<'a> Swarm<'a> {
         // +-pi would otherwise make the guess turn a full circle where the
         // path heads west. It starts on the branch of a fixed initial
         // heading and follows the path, one value per table entry.
-        let heading = self.heading;
+        let heading = self.heading.filter(|_| along);
         let unwrapped: Vec<f64> = match heading {
             Some(h) => {
                 let mut prev = info.initial_fixed[h];
@@ -658,7 +584,7 @@ impl<'a> Swarm<'a> {
             None => Vec::new(),
         };
         let states_info = info.states.clone();
-        let (plane, base) = (self.plane, self.base);
+        let (plane, base) = (self.plane.clone(), default_guess(self.model));
         let trajectory = move |tau: f64| {
             let (mut x, u) = (base.trajectory)(tau);
             let target = tau.clamp(0.0, 1.0) * length;
@@ -696,30 +622,116 @@ pub fn pso_seed<'a>(
     model: &'a dyn OcpModel,
     settings: &PsoSettings,
 ) -> Result<PsoSeed<'a>, PsoError> {
+    let settings = PsoSettings {
+        candidates: 1,
+        ..settings.clone()
+    };
+    pso_candidates(model, &settings)?
+        .into_iter()
+        .next()
+        .ok_or(PsoError::NoPath)
+}
+
+/// The blocked regions of `model`'s plane as the seeder sees them (see
+/// [`corridor`](super::corridor)), to class paths and solutions by corridor.
+pub fn block_map(model: &dyn OcpModel, settings: &PsoSettings) -> Result<BlockMap, PsoError> {
+    Ok(Swarm::try_new(model, settings)?.block_map())
+}
+
+/// The class of a trajectory: its plane states at `samples` instants, from
+/// `at(tau)` with `tau` from 0 to 1, classed by `map`.
+pub fn class_of_trajectory(
+    model: &dyn OcpModel,
+    map: &BlockMap,
+    samples: usize,
+    at: impl Fn(f64) -> Vec<f64>,
+) -> Option<Class> {
+    let plane = &model.info().seed.as_ref()?.plane;
+    let mut pts = Vec::with_capacity((samples + 1) * plane.len());
+    for k in 0..=samples {
+        let x = at(k as f64 / samples.max(1) as f64);
+        pts.extend(plane.iter().map(|&i| x[i]));
+    }
+    Some(map.class_of(&pts, plane.len()))
+}
+
+/// A candidate corridor's path no more than this fraction longer (in
+/// fitness) than the best path is worth a local solve: the SQP shortens a
+/// seed's path by a few percent, not by half.
+const CANDIDATE_SLACK: f64 = 0.5;
+
+/// Runs the swarms for `model`'s seed block and returns the best path in
+/// each of up to `settings.candidates` corridors (distinct classes of
+/// [`BlockMap`]), best first. The first is the best path of all,
+/// the one [`pso_seed`] returns; the others come from every swarm's best
+/// and its particles' bests, in order of fitness.
+pub fn pso_candidates<'a>(
+    model: &'a dyn OcpModel,
+    settings: &PsoSettings,
+) -> Result<Vec<PsoSeed<'a>>, PsoError> {
     let swarm = Swarm::try_new(model, settings)?;
     let started = Instant::now();
     let timed_out = AtomicBool::new(false);
-    let results = swarm.run_all(started, &timed_out)?;
-    let (gbest, gfit) = results
-        .into_iter()
+    let ends = swarm.run_all(started, &timed_out)?;
+    let best = ends
+        .iter()
+        .map(|e| &e.best)
         .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
         .ok_or(PsoError::NoPath)?;
+    let mut chosen: Vec<(&(Vec<f64>, Fitness), Class)> = vec![(best, Vec::new())];
+    if settings.candidates > 1 {
+        let map = swarm.block_map();
+        let class_of = |p: &[f64]| {
+            let (_, spline) = swarm.spline_of(p);
+            let mut path = PathSamples::default();
+            spline.sample_into(256, &mut path);
+            map.class_of(&path.pos, swarm.dim())
+        };
+        chosen[0].1 = class_of(&best.0);
+        let mut pool: Vec<&(Vec<f64>, Fitness)> = ends
+            .iter()
+            .flat_map(|e| std::iter::once(&e.best).chain(&e.personal))
+            .collect();
+        pool.sort_by(|a, b| a.1 .0.total_cmp(&b.1 .0));
+        let worst = best.1 .0 * (1.0 + CANDIDATE_SLACK);
+        for c in pool {
+            let near = matches!(
+                c.1 .0.partial_cmp(&worst),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            );
+            if chosen.len() >= settings.candidates || !near {
+                break;
+            }
+            let class = class_of(&c.0);
+            if chosen.iter().all(|(_, k)| *k != class) {
+                chosen.push((c, class));
+            }
+        }
+    }
     let timed_out = timed_out.load(Ordering::Relaxed);
     let seconds = started.elapsed().as_secs_f64();
-    let (guess, waypoints, length) = swarm.guess(&gbest);
-    let report = PsoReport {
-        length,
-        violation: gfit.2,
-        fitness: gfit.0,
-        swarms: settings.swarms.max(1),
-        seconds,
-        timed_out,
-    };
-    Ok(PsoSeed {
-        guess,
-        waypoints,
-        report,
-    })
+    Ok(chosen
+        .into_iter()
+        .map(|((waypoints, fit), class)| {
+            let (guess, pts, length) = swarm.guess(waypoints, true);
+            let heading_held = (settings.candidates > 1 && swarm.heading.is_some())
+                .then(|| swarm.guess(waypoints, false).0);
+            PsoSeed {
+                guess,
+                waypoints: pts,
+                heading_held,
+                class,
+                report: PsoReport {
+                    length,
+                    violation: fit.2,
+                    fitness: fit.0,
+                    swarms: settings.swarms.max(1),
+                    seconds,
+                    timed_out,
+                },
+            }
+        })
+        .collect())
 }
 
 /// The angle `raw + 2 pi k` nearest to `near` (`raw` itself without one).
@@ -727,36 +739,5 @@ fn nearest_branch(raw: f64, near: Option<f64>) -> f64 {
     match near {
         Some(p) => raw + (2.0 * PI) * ((p - raw) / (2.0 * PI)).round(),
         None => raw,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn spline_interpolates_its_knots() {
-        let pts = vec![
-            vec![0.0, 0.0],
-            vec![1.0, 2.0],
-            vec![3.0, 3.0],
-            vec![4.0, 0.0],
-        ];
-        let s = PathSpline::through(&pts);
-        for (i, p) in pts.iter().enumerate() {
-            let (q, _) = s.eval(s.s[i]);
-            assert!((q[0] - p[0]).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12);
-        }
-        // clamped ends take the given slopes
-        let c = PathSpline::clamped(&pts, Some((&[1.0, 0.0], &[0.0, -1.0])));
-        let (_, d0) = c.eval(0.0);
-        let (_, d1) = c.eval(c.span());
-        assert!((d0[0] - 1.0).abs() < 1e-12 && d0[1].abs() < 1e-12);
-        assert!(d1[0].abs() < 1e-12 && (d1[1] + 1.0).abs() < 1e-12);
-        // a straight line stays straight with unit speed in chord length
-        let l = PathSpline::through(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 2.0]]);
-        let (p, d) = l.eval(0.7);
-        assert!((p[0] - p[1]).abs() < 1e-12);
-        assert!((d[0] * d[0] + d[1] * d[1] - 1.0).abs() < 1e-12);
     }
 }

@@ -16,6 +16,7 @@ const SEED_KEYS: &[&str] = &[
     "c1",
     "c2",
     "penalty",
+    "candidates",
 ];
 
 impl<'a> Resolver<'a> {
@@ -256,6 +257,10 @@ impl<'a> Resolver<'a> {
                 v.fract() == 0.0 && (2.0..=10000.0).contains(&v),
                 "an integer from 2 to 10000",
             ),
+            "candidates" => (
+                v.fract() == 0.0 && (1.0..=64.0).contains(&v),
+                "an integer from 1 to 64",
+            ),
             "iterations" => (
                 v.fract() == 0.0 && (1.0..=100000.0).contains(&v),
                 "an integer from 1 to 100000",
@@ -293,6 +298,25 @@ mod tests {
         let p = &seed.pso;
         assert_eq!((p.waypoints, p.rng, p.speed), (3, 7, Some(2.0)));
         assert_eq!((p.inertia_start, p.inertia_end), (0.8, 0.3));
+        assert_eq!(p.candidates, 3, "the default");
+    }
+
+    #[test]
+    fn candidates_take_an_integer_from_1_to_64() {
+        let with = |k: &str| {
+            format!("{BASE}seed pso {{ plane = (x, y); speed = 2; candidates = {k}; }}\n")
+        };
+        let c = crate::compile_str("seed.ocp", &with("5"), &[]).unwrap();
+        let seed = ocp_core::OcpModel::info(&c.model).seed.clone().unwrap();
+        assert_eq!(seed.pso.candidates, 5);
+        for bad in ["0", "65", "2.5"] {
+            let e = crate::compile_str("seed.ocp", &with(bad), &[]).unwrap_err();
+            assert!(
+                e.to_string()
+                    .contains("'candidates' must be an integer from 1 to 64"),
+                "{e}"
+            );
+        }
     }
 
     #[test]
