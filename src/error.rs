@@ -43,6 +43,9 @@ pub enum Error {
     /// A model written in Rust that is not complete.
     #[error("Rust model: {0}")]
     RustModel(String),
+    /// A thread solving one of the PSO seed's candidates failed.
+    #[error("a thread solving a PSO candidate failed")]
+    Candidates,
     /// The transcription could not be built for this model and mesh.
     #[error(transparent)]
     Transcription(#[from] ocp_core::transcription::TranscriptionError),

@@ -2,7 +2,7 @@
 
 use crate::Error;
 pub use ocp_core::observe::PsoReport;
-use ocp_core::seed::pso::{pso_seed, PsoSettings};
+use ocp_core::seed::pso::{pso_candidates, PsoSettings};
 use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
 use ocp_core::OcpModel;
 use std::path::{Path, PathBuf};
@@ -62,27 +62,84 @@ impl Guess {
     }
 }
 
-/// Makes `guess` (not `Auto`) for `model`; a swarm stops at `time_limit`
-/// seconds with its best path so far.
+/// A guess made for a solve, with what the seeder found for it.
+pub(crate) struct Seed<'a> {
+    /// What it is, in summaries: `pso`, `linear`...
+    pub name: String,
+    pub guess: InitialGuess<'a>,
+    pub pso: Option<PsoReport>,
+}
+
+/// Makes `guess` (not `Auto`) for `model`: one seed, or for a PSO guess
+/// with `candidates` above 1 (`None`: the seed block's `candidates`) up to
+/// that many, in this order: the best path, the straight-line guess, the
+/// best path with the heading held at its default guess (with a `heading`
+/// in the seed block), the clamped cubic, then the best paths of further
+/// corridors. Different starts end in different local optima: the
+/// straight line and the cubic let the SQP push the path off the
+/// obstacles its own way, which on obstacle fields is as often the best
+/// answer as the swarm's path. A swarm stops at `time_limit` seconds with
+/// its best path so far.
 pub(crate) fn make<'a>(
     model: &'a dyn OcpModel,
     guess: &Guess,
     time_limit: f64,
-) -> Result<(InitialGuess<'a>, Option<PsoReport>), Error> {
+    candidates: Option<usize>,
+    threads: Option<usize>,
+) -> Result<Vec<Seed<'a>>, Error> {
+    let plain = |name: &str, guess| Seed {
+        name: name.into(),
+        guess,
+        pso: None,
+    };
+    let one = |name: &str, guess| vec![plain(name, guess)];
     Ok(match guess.resolved(model) {
-        Guess::Linear | Guess::Auto => (default_guess(model), None),
-        Guess::Spline => (spline_guess(model), None),
+        Guess::Linear | Guess::Auto => one("linear", default_guess(model)),
+        Guess::Spline => one("spline", spline_guess(model)),
         Guess::Pso { rng } => {
             let spec = model.info().seed.as_ref().ok_or(Error::NoSeedBlock)?;
             let mut ps = PsoSettings::from_spec(spec);
             if let Some(r) = rng {
                 ps.rng = r;
             }
+            if let Some(k) = candidates {
+                ps.candidates = k;
+            }
             ps.time_limit = Some(time_limit);
-            let seed = pso_seed(model, &ps)?;
-            (seed.guess, Some(seed.report))
+            ps.threads = threads;
+            let k = ps.candidates.max(1);
+            let mut corridors = pso_candidates(model, &ps)?.into_iter();
+            let best = corridors
+                .next()
+                .ok_or(ocp_core::seed::pso::PsoError::NoPath)?;
+            let report = best.report.clone();
+            let mut seeds = vec![Seed {
+                name: "pso".into(),
+                guess: best.guess,
+                pso: Some(report.clone()),
+            }];
+            if k > 1 {
+                seeds.push(plain("linear", default_guess(model)));
+                if let Some(held) = best.heading_held {
+                    seeds.push(Seed {
+                        name: "pso, heading held".into(),
+                        guess: held,
+                        pso: Some(report),
+                    });
+                }
+                seeds.push(plain("spline", spline_guess(model)));
+                for (i, c) in corridors.enumerate() {
+                    seeds.push(Seed {
+                        name: format!("pso corridor {}", i + 2),
+                        guess: c.guess,
+                        pso: Some(c.report),
+                    });
+                }
+                seeds.truncate(k);
+            }
+            seeds
         }
-        Guess::File(path) => (file_guess(model, &path)?, None),
+        Guess::File(path) => one(&path.display().to_string(), file_guess(model, &path)?),
     })
 }
 

@@ -17,12 +17,14 @@
 pub use ocp_core as core;
 pub use ocp_dsl as dsl;
 
+mod candidates;
 mod error;
 mod guess;
 pub mod report;
 pub mod rust_model;
 mod solver;
 
+pub use candidates::Candidate;
 pub use error::Error;
 pub use guess::{Guess, PsoReport};
 pub use ocp_core::observe::{Event, Observer, Silent};

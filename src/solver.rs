@@ -1,10 +1,13 @@
 //! One solve from a model and a guess to a checked solution.
 
+use crate::candidates::{contest, Candidate, Contestants};
 use crate::guess::{self, Guess, PsoReport};
 use crate::Error;
 use ocp_core::observe::{Event, Observer, Silent};
 use ocp_core::settings::Settings;
-use ocp_core::solve::{solve_refined, MeshOutcome, OcpSolution, RefinedSolution, SolveOptions};
+use ocp_core::solve::{
+    solve_refined, trajectory_guess, MeshOutcome, OcpSolution, RefinedSolution, SolveOptions,
+};
 use ocp_core::sqp::SqpStatus;
 use ocp_core::verify::{verify, VerificationReport};
 use ocp_core::OcpModel;
@@ -61,18 +64,51 @@ impl<'o> Solver<'o> {
         self.settings.validate()?;
         let guess = guess.resolved(model);
         let started = Instant::now();
-        let (initial, pso) = guess::make(model, &guess, self.settings.sqp.time_limit)?;
+        let seeds = guess::make(
+            model,
+            &guess,
+            self.settings.sqp.time_limit,
+            self.settings.candidates,
+            self.settings.threads,
+        )?;
         let seed_seconds = started.elapsed().as_secs_f64();
-        if let Some(p) = &pso {
+        if let Some(p) = seeds.first().and_then(|s| s.pso.as_ref()) {
             self.observer.observe(&Event::Pso(p));
         }
-        let mut qp = ocp_core::qp::solver_for(self.settings.qp).ok_or_else(|| Error::Backend {
-            name: self.settings.qp.name().into(),
-            available: ocp_core::qp::backends().join(", "),
-        })?;
         let options = SolveOptions::from_settings(&self.settings);
-        let run = solve_refined(model, &initial, &options, qp.as_mut(), self.observer)?;
-        let qp_stats = qp.stats();
+        let solving = Instant::now();
+        let check = self.verify.then_some(self.settings.refine.tol);
+        let (run, qp_stats, pso, candidates, chosen) = if seeds.len() > 1 {
+            let c = contest(
+                model,
+                &seeds,
+                &options,
+                &Contestants {
+                    backend: self.settings.qp,
+                    check,
+                    threads: self.settings.threads,
+                },
+                self.observer,
+            )?;
+            let pso = seeds[c.winner].pso.clone();
+            let (run, stats) = match options.refine {
+                // the winner's corridor is refined from its first mesh
+                Some(_) => {
+                    let warm = trajectory_guess(c.run.solution.trajectory.clone());
+                    let mut qp = self.qp()?;
+                    let run = solve_refined(model, &warm, &options, qp.as_mut(), self.observer)?;
+                    (run, c.qp_stats + qp.stats())
+                }
+                None => (c.run, c.qp_stats),
+            };
+            (run, stats, pso, c.candidates, Some(c.winner))
+        } else {
+            let seed = seeds.into_iter().next().ok_or(Error::Candidates)?;
+            let mut qp = self.qp()?;
+            let run = solve_refined(model, &seed.guess, &options, qp.as_mut(), self.observer)?;
+            (run, qp.stats(), seed.pso, Vec::new(), None)
+        };
+        let solve_seconds = solving.elapsed().as_secs_f64();
         let verification = self.verify.then(|| {
             let mut v = verify(model, &run.solution.trajectory, 100);
             v.judge(self.settings.refine.tol);
@@ -95,8 +131,19 @@ impl<'o> Solver<'o> {
             guess,
             pso,
             seed_seconds,
+            solve_seconds,
             verification,
             qp_stats,
+            candidates,
+            chosen,
+        })
+    }
+
+    /// A QP solver of the settings' backend.
+    fn qp(&self) -> Result<Box<dyn ocp_core::qp::QpSolver>, Error> {
+        ocp_core::qp::solver_for(self.settings.qp).ok_or_else(|| Error::Backend {
+            name: self.settings.qp.name().into(),
+            available: ocp_core::qp::backends().join(", "),
         })
     }
 }
@@ -113,12 +160,20 @@ pub struct Solution {
     pub pso: Option<PsoReport>,
     /// Seconds spent making the guess.
     pub seed_seconds: f64,
+    /// Seconds from the guess to the answer: every candidate's solve (side
+    /// by side) and the mesh refinement.
+    pub solve_seconds: f64,
     /// Dense-grid margins, re-simulation, ODE error and Hamiltonian
     /// (`None` when the solver's `verify` is off).
     pub verification: Option<VerificationReport>,
     /// The QP solver's counts over every mesh's solves (factorizations,
     /// hot starts...; zeros for backends that keep none).
     pub qp_stats: ocp_core::qp::QpStats,
+    /// With PSO candidates, how each corridor's solve ended (empty for one
+    /// seed).
+    pub candidates: Vec<Candidate>,
+    /// Which of [`candidates`](Self::candidates) is the answer.
+    pub chosen: Option<usize>,
     statics: Vec<(String, f64)>,
     states: Vec<String>,
     controls: Vec<String>,

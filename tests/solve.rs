@@ -736,7 +736,8 @@ fn the_swarm_stops_at_the_time_limit() {
 /// the straight line with the heading along it: the SQP's KKT point there
 /// is a saddle (moving crabwise, with both thrusters, is faster). The
 /// second-order check must leave it for a lower tf than the solve without
-/// the check ends at, with no saddle note left.
+/// the check ends at, with no saddle note left (from that seed alone, not
+/// the other candidate seeds).
 #[test]
 fn the_second_order_check_leaves_the_open_field_saddle() {
     let text = std::fs::read_to_string("models/auv.ocp").unwrap();
@@ -751,8 +752,17 @@ fn the_second_order_check_leaves_the_open_field_saddle() {
     let model = dir.join("open.ocp");
     std::fs::write(&model, open).unwrap();
     let model = model.to_str().unwrap();
-    let plain = solve_json(&[model, "--quiet", "--solver", "second_order=none"]);
-    let checked = solve_json(&[model, "--quiet"]);
+    // from the swarm's path alone: the other candidate seeds start off the saddle
+    let one = "candidates=1";
+    let plain = solve_json(&[
+        model,
+        "--quiet",
+        "--solver",
+        "second_order=none",
+        "--solver",
+        one,
+    ]);
+    let checked = solve_json(&[model, "--quiet", "--solver", one]);
     for j in [&plain, &checked] {
         assert_eq!(j["status"], "Solved", "{j}");
         assert!(j["max_violation"].as_f64().unwrap() <= 1e-6, "{j}");

@@ -3,7 +3,8 @@
 //! of the cases for one host of a larger study (`--shard I/N`); and `ocp
 //! merge` to join the shards' tables.
 //!
-//! Each case is solved on its own, single-threaded, from the same settings,
+//! Each case is solved on its own, single-threaded (unless `--solver
+//! threads=N` says otherwise), from the same settings,
 //! so its row does not depend on the number of jobs or on the shard that
 //! solved it; rows are written in case order.
 
@@ -141,7 +142,10 @@ fn solve_case(b: &Batch, case: &Case) -> Vec<String> {
     };
     let model = &compiled.model;
     let attempt = || -> Result<Vec<String>> {
-        let settings = options(model, &b.solver, b.nodes)?;
+        let mut settings = options(model, &b.solver, b.nodes)?;
+        // the cases are the batch's parallel work; a case's own threads
+        // (the swarms, the candidates) would only contend with them
+        settings.threads.get_or_insert(1);
         let guess = match &b.guess {
             Some(word) => Guess::parse(word, b.rng)?,
             None => Guess::Auto,
@@ -174,7 +178,7 @@ fn solve_case(b: &Batch, case: &Case) -> Vec<String> {
             sol.mesh.total_points().to_string(),
             sol.mesh.intervals.len().to_string(),
             run.total_iterations().to_string(),
-            format!("{:.3}", run.total_seconds() + solution.seed_seconds),
+            format!("{:.3}", solution.solve_seconds + solution.seed_seconds),
             message,
         ])
     };

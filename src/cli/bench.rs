@@ -45,7 +45,10 @@ pub fn run(args: &mut Args) -> Result<i32> {
         Err(e) => return Err(e.into()),
     };
     let model = &compiled.model;
-    let opts = options(model, &solver_kv, nodes)?;
+    let mut opts = options(model, &solver_kv, nodes)?;
+    // the guesses are compared one start each: the PSO row is the swarm's
+    // path alone unless `--solver candidates=K` asks for more
+    opts.candidates.get_or_insert(1);
     let quiet = StderrLog {
         quiet: true,
         verbose: false,
@@ -89,7 +92,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
             obj.push(s.objective);
             it.push(r.total_iterations() as f64);
             seed.push(ts);
-            sol_t.push(r.total_seconds());
+            sol_t.push(solution.solve_seconds);
             tot.push(t0.elapsed().as_secs_f64());
             status = s.status.to_string();
             // the counts depend on the model and settings, not on the run

@@ -142,8 +142,15 @@ pub fn run(args: &mut Args) -> Result<i32> {
         .verification
         .as_ref()
         .context("the solve's checks between the nodes are missing")?;
-    let mut summary = summary_json(model, run, &kind, t_parse, t_seed, total);
+    let times = Times {
+        parse: t_parse,
+        seed: t_seed,
+        solve: solution.solve_seconds,
+        total,
+    };
+    let mut summary = summary_json(model, run, &kind, &times);
     summary = add_verification(&summary, report);
+    summary = add_candidates(&summary, &solution);
     let mut notes = scale_notes(model, sol, settings.gpm.scaling);
     if let Some(n) = penalty_hint(model, run, &settings) {
         notes.push(n);
@@ -173,7 +180,8 @@ pub fn run(args: &mut Args) -> Result<i32> {
     if json {
         println!("{summary}");
     } else {
-        print_summary(model, run, &kind, t_parse, t_seed, total);
+        print_summary(model, run, &kind, &times);
+        print_candidates(&solution);
         for n in &notes {
             println!("note      {n}");
         }
@@ -425,14 +433,16 @@ pub fn scale_notes(
     notes
 }
 
-pub fn summary_json(
-    model: &dyn OcpModel,
-    run: &RefinedSolution,
-    guess: &str,
-    parse: f64,
-    seed: f64,
-    total: f64,
-) -> String {
+/// Wall-clock seconds of a solve's stages.
+pub struct Times {
+    pub parse: f64,
+    pub seed: f64,
+    /// From the seed to the answer: every candidate's solve and the mesh refinement.
+    pub solve: f64,
+    pub total: f64,
+}
+
+pub fn summary_json(model: &dyn OcpModel, run: &RefinedSolution, guess: &str, t: &Times) -> String {
     let sol = &run.solution;
     let info = model.info();
     let statics: serde_json::Map<String, serde_json::Value> = info
@@ -458,7 +468,7 @@ pub fn summary_json(
         "nodes": sol.mesh.total_points(),
         "iterations": run.total_iterations(),
         "qp_iterations": run.history.iter().map(|h| h.qp_iterations).sum::<usize>(),
-        "seconds": {"parse": parse, "seed": seed, "solve": run.total_seconds(), "total": total},
+        "seconds": {"parse": t.parse, "seed": t.seed, "solve": t.solve, "total": t.total},
         "max_violation": sol.max_violation,
         "max_violation_at": sol.max_violation_at,
         "mesh": {
@@ -473,6 +483,63 @@ pub fn summary_json(
         },
     })
     .to_string()
+}
+
+/// `summary` with the PSO candidates' outcomes, when there were several.
+pub fn add_candidates(summary: &str, solution: &Solution) -> String {
+    if solution.candidates.is_empty() {
+        return summary.to_string();
+    }
+    let mut v: serde_json::Value = serde_json::from_str(summary).unwrap_or_default();
+    v["candidates"] = solution
+        .candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            serde_json::json!({
+                "seed": c.seed,
+                "class": c.class,
+                "status": c.status.to_string(),
+                "objective": c.objective,
+                "iterations": c.iterations,
+                "seconds": c.seconds,
+                "verified": c.verified,
+                "chosen": solution.chosen == Some(i),
+            })
+        })
+        .collect();
+    v.to_string()
+}
+
+/// One line per PSO candidate, the one kept marked, when there were several.
+fn print_candidates(solution: &Solution) {
+    if solution.candidates.is_empty() {
+        return;
+    }
+    println!(
+        "seeds     {} candidates solved side by side (winding: the answer's corridor); the answer is from candidate {}",
+        solution.candidates.len(),
+        solution.chosen.map_or(0, |c| c + 1)
+    );
+    for (i, c) in solution.candidates.iter().enumerate() {
+        let class: Vec<String> = c.class.iter().map(|k| format!("{k:+}")).collect();
+        println!(
+            "  {}{:<2} {:<22} {:<18} objective {:>14.8}  {:>3} iterations {:>7.3} s  {}  winding [{}]",
+            if solution.chosen == Some(i) { '*' } else { ' ' },
+            i + 1,
+            c.seed,
+            c.status.to_string(),
+            c.objective,
+            c.iterations,
+            c.seconds,
+            match c.verified {
+                Some(true) => "verified",
+                Some(false) => "not verified",
+                None => "",
+            },
+            class.join(" ")
+        );
+    }
 }
 
 /// The solved switches as `(control name, time, from, to)`.
@@ -504,14 +571,7 @@ fn switch_list(model: &dyn OcpModel, sol: &OcpSolution) -> serde_json::Value {
         .collect()
 }
 
-fn print_summary(
-    model: &dyn OcpModel,
-    run: &RefinedSolution,
-    guess: &str,
-    parse: f64,
-    seed: f64,
-    total: f64,
-) {
+fn print_summary(model: &dyn OcpModel, run: &RefinedSolution, guess: &str, t: &Times) {
     let sol = &run.solution;
     let info = model.info();
     let maximize = info.sense == ocp_core::problem::Sense::Maximize;
@@ -631,8 +691,8 @@ fn print_summary(
             .unwrap_or_default()
     );
     println!(
-        "time      parse {parse:.3} s, seed {seed:.3} s, solve {:.3} s, total {total:.3} s",
-        run.total_seconds()
+        "time      parse {:.3} s, seed {:.3} s, solve {:.3} s, total {:.3} s",
+        t.parse, t.seed, t.solve, t.total
     );
 }
 

@@ -1,0 +1,201 @@
+//! Several seeds solved side by side, the best answer kept: the PSO
+//! seed's candidate corridors. A local solver keeps the corridor it starts
+//! in, so the corridor is chosen by solving from each and comparing the
+//! answers, not by the seeds' lengths.
+
+use crate::guess::Seed;
+use crate::Error;
+use ocp_core::observe::{Observer, Silent};
+use ocp_core::problem::Sense;
+use ocp_core::qp::{solver_for, QpStats};
+use ocp_core::seed::corridor::Class;
+use ocp_core::seed::pso::{block_map, class_of_trajectory, PsoSettings};
+use ocp_core::settings::QpBackend;
+use ocp_core::solve::{solve_refined, RefinedSolution, SolveOptions};
+use ocp_core::sqp::SqpStatus;
+use ocp_core::verify::verify;
+use ocp_core::OcpModel;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Objectives closer than this (relative) are one optimum reached twice.
+const TIE: f64 = 1e-6;
+
+/// How one candidate's solve ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// Its seed: `pso`, `linear`, `pso, heading held`, `spline` or `pso
+    /// corridor N`.
+    pub seed: String,
+    /// The corridor of its answer: the winding number of its path around
+    /// each blocked region the seeder found (see [`ocp_core::seed::corridor`]).
+    pub class: Class,
+    /// Why its SQP stopped.
+    pub status: SqpStatus,
+    /// The objective it reached, with the user's sign.
+    pub objective: f64,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Its solve's seconds (on its own thread).
+    pub seconds: f64,
+    /// Whether its answer held between the nodes (`None` when not checked).
+    pub verified: Option<bool>,
+}
+
+/// What the candidates' solves gave: the winner's run, every candidate's
+/// summary and the QP counts of them all.
+pub(crate) struct Contest {
+    pub winner: usize,
+    pub run: RefinedSolution,
+    pub candidates: Vec<Candidate>,
+    pub qp_stats: QpStats,
+}
+
+/// How the candidates are solved and judged.
+pub(crate) struct Contestants {
+    pub backend: QpBackend,
+    /// The ODE tolerance to verify each answer with (`None`: not verified).
+    pub check: Option<f64>,
+    /// Threads (`None`: one per core).
+    pub threads: Option<usize>,
+}
+
+/// Solves from every seed on `options`' first mesh, on up to as many
+/// threads as the machine has cores, and picks the answer to keep: a
+/// successful one before a failed one, a verified one before one that is
+/// not, then the best objective (within 1e-6 relative: the earlier seed). Each candidate is
+/// solved alone from its seed, so the choice does not depend on the
+/// number of threads. Only the first seed's solve (the best path) reports
+/// to `observer`.
+pub(crate) fn contest(
+    model: &dyn OcpModel,
+    seeds: &[Seed],
+    options: &SolveOptions,
+    how: &Contestants,
+    observer: &dyn Observer,
+) -> Result<Contest, Error> {
+    let (backend, check) = (how.backend, how.check);
+    let first_mesh = SolveOptions {
+        refine: None,
+        ..options.clone()
+    };
+    let threads = how
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, seeds.len().max(1));
+    let next = AtomicUsize::new(0);
+    type Outcome = Result<(RefinedSolution, QpStats, f64), Error>;
+    let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..seeds.len()).map(|_| None).collect());
+    let work = || loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        if i >= seeds.len() {
+            break;
+        }
+        let started = Instant::now();
+        let quiet = Silent;
+        let obs: &dyn Observer = if i == 0 { observer } else { &quiet };
+        let outcome = solver_for(backend)
+            .ok_or_else(|| Error::Backend {
+                name: backend.name().into(),
+                available: ocp_core::qp::backends().join(", "),
+            })
+            .and_then(|mut qp| {
+                let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
+                Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
+            });
+        if let Ok(mut r) = results.lock() {
+            r[i] = Some(outcome);
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(work);
+        }
+        work();
+    });
+    let results = results.into_inner().unwrap_or_default();
+    let mut runs = Vec::with_capacity(seeds.len());
+    for r in results {
+        // a thread that died leaves its slot empty: an error, not a candidate less
+        runs.push(r.ok_or(Error::Candidates)??);
+    }
+    let sign = match model.info().sense {
+        Sense::Minimize => 1.0,
+        Sense::Maximize => -1.0,
+    };
+    let map = model
+        .info()
+        .seed
+        .as_ref()
+        .and_then(|spec| block_map(model, &PsoSettings::from_spec(spec)).ok());
+    let candidates: Vec<Candidate> = runs
+        .iter()
+        .zip(seeds)
+        .map(|((run, _, seconds), seed)| {
+            let sol = &run.solution;
+            let verified = check.filter(|_| sol.status.is_success()).map(|tol| {
+                let mut v = verify(model, &sol.trajectory, 100);
+                v.judge(tol);
+                v.verified
+            });
+            let tr = &sol.trajectory;
+            let class = map
+                .as_ref()
+                .and_then(|m| {
+                    class_of_trajectory(model, m, 400, |tau| {
+                        tr.state_at(tr.t0 + tau * (tr.tf - tr.t0))
+                    })
+                })
+                .unwrap_or_default();
+            Candidate {
+                seed: seed.name.clone(),
+                class,
+                status: sol.status,
+                objective: sol.objective,
+                iterations: sol.iterations,
+                seconds: *seconds,
+                verified,
+            }
+        })
+        .collect();
+    let rank = |c: &Candidate| {
+        (
+            !c.status.is_success(),
+            c.verified != Some(true),
+            if c.objective.is_finite() {
+                sign * c.objective
+            } else {
+                f64::INFINITY
+            },
+        )
+    };
+    let best = (0..candidates.len())
+        .min_by(|&a, &b| {
+            let (ra, rb) = (rank(&candidates[a]), rank(&candidates[b]));
+            ra.0.cmp(&rb.0)
+                .then(ra.1.cmp(&rb.1))
+                .then(ra.2.total_cmp(&rb.2))
+        })
+        .ok_or(Error::Candidates)?;
+    // two seeds that reach one optimum differ at the solver's tolerance:
+    // the earliest seed within TIE of the best is kept, so that noise in
+    // the last digits does not pick the answer
+    let rb = rank(&candidates[best]);
+    let winner = (0..candidates.len())
+        .find(|&i| {
+            let r = rank(&candidates[i]);
+            (r.0, r.1) == (rb.0, rb.1) && r.2 <= rb.2 + TIE * rb.2.abs().max(1.0)
+        })
+        .unwrap_or(best);
+    let qp_stats = runs
+        .iter()
+        .fold(QpStats::default(), |acc, (_, s, _)| acc + *s);
+    let run = runs.swap_remove(winner).0;
+    Ok(Contest {
+        winner,
+        run,
+        candidates,
+        qp_stats,
+    })
+}
