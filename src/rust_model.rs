@@ -139,6 +139,7 @@ impl ModelBuilder {
                 final_fixed: vec![],
                 seed: None,
                 solver: Default::default(),
+                phases: Vec::new(),
             },
             dynamics: None,
             path: vec![],

@@ -50,6 +50,7 @@ impl Linear {
             final_fixed: vec![None],
             seed: None,
             solver: Default::default(),
+            phases: Vec::new(),
         };
         // z = [x, u, (tf), t]
         let t = 2 + ns;

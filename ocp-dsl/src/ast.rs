@@ -350,6 +350,19 @@ pub enum Item {
     Solver(Vec<SolverEntry>),
     /// `allow W080, W083;`: warning codes not to report for this model.
     Allow(Vec<Ident>),
+    /// `phase NAME { ... }`: a phase with its own time and blocks.
+    Phase(Phase),
+    /// `link { ... }`: constraints between the phases' ends.
+    Link(Vec<ConItem>),
+}
+
+/// A phase: its name and its blocks (time, states, controls, define,
+/// dynamics, path, initial, final, guess), in source order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    pub name: Ident,
+    pub items: Vec<(Item, Span)>,
+    pub span: Span,
 }
 
 /// A parsed file: the optional header and the blocks in source order.
@@ -360,4 +373,20 @@ pub struct File {
     /// The vectors declared (`q[1..3]`), as (name, first index, last index),
     /// filled when the declarations are expanded into scalars.
     pub vectors: Vec<(String, i64, i64)>,
+    /// Set when the file's phases were lowered onto one normalized clock:
+    /// `t0` and `tf` may then be static variables that no time declares.
+    pub phased: bool,
+    /// The lowered phases, in order (empty for one phase).
+    pub phases: Vec<PhaseLayout>,
+}
+
+/// A lowered phase: its name, its time's ends as written, and the names of
+/// its copies (`climb.h`) with the names the user wrote (`h`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseLayout {
+    pub name: String,
+    pub start: Expr,
+    pub end: Expr,
+    pub states: Vec<(String, String)>,
+    pub controls: Vec<(String, String)>,
 }

@@ -18,6 +18,7 @@ pub mod eval;
 pub mod ir;
 pub mod model;
 pub mod parser;
+pub mod phases;
 pub mod resolve;
 pub mod spline;
 pub mod table_file;
@@ -113,7 +114,8 @@ pub fn compile_in(
         .spawn(
             move || -> Result<(CompiledModel, Vec<Diagnostic>), Vec<Diagnostic>> {
                 let mut file = parser::parse_file(&text_owned).map_err(|d| vec![*d])?;
-                let mut early = vectors::expand(&mut file);
+                let mut early = phases::lower(&mut file);
+                early.extend(vectors::expand(&mut file));
                 early.extend(table_file::load(&mut file, &dir));
                 if !early.is_empty() {
                     return Err(early);

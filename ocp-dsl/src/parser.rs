@@ -35,6 +35,8 @@ pub const BLOCK_KEYWORDS: &[&str] = &[
     "guess",
     "seed",
     "solver",
+    "phase",
+    "link",
 ];
 
 /// All keywords of the language.
@@ -243,6 +245,8 @@ fn rule_name(r: &Rule) -> String {
         | Rule::guess
         | Rule::seed
         | Rule::solver
+        | Rule::phase
+        | Rule::link
         | Rule::allow => "a block",
         Rule::value_decl | Rule::var_decl => "a declaration",
         Rule::constraint | Rule::con_for => "a constraint",
@@ -444,7 +448,7 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             Rule::EOI | Rule::constants | Rule::states | Rule::dynamics | Rule::objective
         )
     });
-    if let Some(d) = not_yet_supported(text, pos, word, at_top_level, next_char) {
+    if let Some(d) = not_yet_supported(text, pos, next_char) {
         return d;
     }
     if at_top_level && !word.is_empty() && !KEYWORDS.contains(&word) {
@@ -507,29 +511,7 @@ fn syntax_error(text: &str, e: pest::error::Error<Rule>) -> Diagnostic {
 
 /// P010: a construct of a later version of the language (docs/ocp-language.md
 /// section 4), named, where the parser would only say what it expected.
-fn not_yet_supported(
-    text: &str,
-    pos: usize,
-    word: &str,
-    at_top_level: bool,
-    next_char: Option<char>,
-) -> Option<Diagnostic> {
-    let span = Span::new(pos, pos + word.len().max(1));
-    if at_top_level && (word == "phase" || word == "link") {
-        let what = if word == "phase" {
-            "`phase` blocks (problems in several phases)"
-        } else {
-            "`link` blocks (constraints between phases)"
-        };
-        return Some(
-            Diagnostic::error("P010", span, format!("{what} are not supported yet"))
-                .with_label("a later version of the language")
-                .with_help(
-                    "a file is one phase; two phases can be written as one on a normalized \
-                     clock, with a copy of the states per phase joined in `boundary`",
-                ),
-        );
-    }
+fn not_yet_supported(text: &str, pos: usize, next_char: Option<char>) -> Option<Diagnostic> {
     // `q[1..3]` in a declaration block
     let block = enclosing_block(text, pos);
     let declares = ["states", "controls", "variables", "parameters"].contains(&block);
@@ -631,51 +613,70 @@ fn build_file(file: Pair<Rule>) -> File {
     let mut out = File::default();
     for p in file.into_inner() {
         let span = span_of(&p);
-        let item = match p.as_rule() {
-            Rule::header => {
-                let mut it = p.into_inner();
-                let name = ident(it.next().unwrap());
-                let description = it
-                    .next()
-                    .filter(|q| q.as_rule() == Rule::string)
-                    .map(string);
-                out.header = Some(Header {
-                    name,
-                    description,
-                    span,
-                });
-                continue;
-            }
-            Rule::constants => Item::Constants(p.into_inner().map(value_decl).collect()),
-            Rule::parameters => Item::Parameters(p.into_inner().map(value_decl).collect()),
-            Rule::table => Item::Table(table(p)),
-            Rule::function => Item::Function(function(p)),
-            Rule::time_decl => Item::Time(time_decl(p)),
-            Rule::variables => Item::Variables(p.into_inner().map(var_decl).collect()),
-            Rule::states => Item::States(p.into_inner().map(var_decl).collect()),
-            Rule::controls => Item::Controls(p.into_inner().map(var_decl).collect()),
-            Rule::define => Item::Define(p.into_inner().map(def_item).collect()),
-            Rule::dynamics => Item::Dynamics(p.into_inner().map(dyn_item).collect()),
-            Rule::path => Item::Path(p.into_inner().map(con_item).collect()),
-            Rule::initial => Item::Initial(p.into_inner().map(con_item).collect()),
-            Rule::final_block => Item::Final(p.into_inner().map(con_item).collect()),
-            Rule::boundary => Item::Boundary(p.into_inner().map(con_item).collect()),
-            Rule::objective => Item::Objective(objective(p)),
-            Rule::guess => Item::Guess(p.into_inner().map(guess_entry).collect()),
-            Rule::seed => Item::Seed(seed(p)),
-            Rule::solver => Item::Solver(p.into_inner().map(solver_entry).collect()),
-            Rule::allow => Item::Allow(
-                p.into_inner()
-                    .filter(|q| q.as_rule() == Rule::ident)
-                    .map(ident)
-                    .collect(),
-            ),
-            Rule::EOI => continue,
-            r => unreachable!("unexpected rule {r:?} at file level"),
-        };
-        out.items.push((item, span));
+        if p.as_rule() == Rule::header {
+            let mut it = p.into_inner();
+            let name = ident(it.next().unwrap());
+            let description = it
+                .next()
+                .filter(|q| q.as_rule() == Rule::string)
+                .map(string);
+            out.header = Some(Header {
+                name,
+                description,
+                span,
+            });
+            continue;
+        }
+        if let Some(item) = build_item(p) {
+            out.items.push((item, span));
+        }
     }
     out
+}
+
+/// One block of the file or of a phase (`None` for the end of input).
+fn build_item(p: Pair<Rule>) -> Option<Item> {
+    Some(match p.as_rule() {
+        Rule::constants => Item::Constants(p.into_inner().map(value_decl).collect()),
+        Rule::parameters => Item::Parameters(p.into_inner().map(value_decl).collect()),
+        Rule::table => Item::Table(table(p)),
+        Rule::function => Item::Function(function(p)),
+        Rule::time_decl => Item::Time(time_decl(p)),
+        Rule::variables => Item::Variables(p.into_inner().map(var_decl).collect()),
+        Rule::states => Item::States(p.into_inner().map(var_decl).collect()),
+        Rule::controls => Item::Controls(p.into_inner().map(var_decl).collect()),
+        Rule::define => Item::Define(p.into_inner().map(def_item).collect()),
+        Rule::dynamics => Item::Dynamics(p.into_inner().map(dyn_item).collect()),
+        Rule::path => Item::Path(p.into_inner().map(con_item).collect()),
+        Rule::initial => Item::Initial(p.into_inner().map(con_item).collect()),
+        Rule::final_block => Item::Final(p.into_inner().map(con_item).collect()),
+        Rule::boundary => Item::Boundary(p.into_inner().map(con_item).collect()),
+        Rule::objective => Item::Objective(objective(p)),
+        Rule::guess => Item::Guess(p.into_inner().map(guess_entry).collect()),
+        Rule::seed => Item::Seed(seed(p)),
+        Rule::solver => Item::Solver(p.into_inner().map(solver_entry).collect()),
+        Rule::allow => Item::Allow(
+            p.into_inner()
+                .filter(|q| q.as_rule() == Rule::ident)
+                .map(ident)
+                .collect(),
+        ),
+        Rule::phase => {
+            let span = span_of(&p);
+            let mut it = p.into_inner();
+            let name = ident(it.next().unwrap());
+            let items = it
+                .filter_map(|q| {
+                    let s = span_of(&q);
+                    build_item(q).map(|i| (i, s))
+                })
+                .collect();
+            Item::Phase(Phase { name, items, span })
+        }
+        Rule::link => Item::Link(p.into_inner().map(con_item).collect()),
+        Rule::EOI => return None,
+        r => unreachable!("unexpected rule {r:?} at file level"),
+    })
 }
 
 fn ident(p: Pair<Rule>) -> Ident {

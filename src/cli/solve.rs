@@ -479,6 +479,10 @@ pub fn summary_json(model: &dyn OcpModel, run: &RefinedSolution, guess: &str, t:
             "refinements": run.refinements(),
             "free_breaks": sol.mesh.free_breaks(),
             "switches": switch_list(model, sol),
+            "phases": phase_spans(model, sol)
+                .into_iter()
+                .map(|(n, a, b)| serde_json::json!({"name": n, "start": a, "end": b}))
+                .collect::<Vec<_>>(),
             "history": run.history,
         },
     })
@@ -554,11 +558,29 @@ fn switches_of(
         .switch_times()
         .into_iter()
         .map(|(c, f, a, b)| {
+            let tau = t0 + (tf - t0) * f;
+            // a phase's control switches at the phase's own time
+            let t = info
+                .phases
+                .iter()
+                .find(|p| p.controls.iter().any(|(i, _)| *i == c))
+                .map_or(tau, |p| p.time_at(&sol.statics, tau));
+            (info.controls[c].name.clone(), t, side(a), side(b))
+        })
+        .collect()
+}
+
+/// Each phase's name and its start and end times at the solution.
+fn phase_spans(model: &dyn OcpModel, sol: &OcpSolution) -> Vec<(String, f64, f64)> {
+    model
+        .info()
+        .phases
+        .iter()
+        .map(|p| {
             (
-                info.controls[c].name.clone(),
-                t0 + (tf - t0) * f,
-                side(a),
-                side(b),
+                p.name.clone(),
+                p.time_at(&sol.statics, 0.0),
+                p.time_at(&sol.statics, 1.0),
             )
         })
         .collect()
@@ -654,6 +676,25 @@ fn print_summary(model: &dyn OcpModel, run: &RefinedSolution, guess: &str, t: &T
         sol.mesh.intervals.len(),
         sol.mesh.total_points()
     );
+    let phases = phase_spans(model, sol);
+    if !phases.is_empty() {
+        let unit = info
+            .time
+            .unit
+            .as_deref()
+            .map(|u| format!(" {u}"))
+            .unwrap_or_default();
+        let list: Vec<String> = phases
+            .iter()
+            .map(|(n, a, b)| format!("{n} [{a:.6}, {b:.6}]"))
+            .collect();
+        println!(
+            "phases    {}{unit} (solved together on the normalized clock {} in [0, 1]; the outputs list each phase's copies, {}.NAME, against it)",
+            list.join(", "),
+            info.time.name,
+            phases[0].0
+        );
+    }
     let switches = switches_of(model, sol);
     if !switches.is_empty() {
         let mut line = String::new();

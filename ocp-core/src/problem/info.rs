@@ -133,6 +133,38 @@ pub struct ProblemInfo {
     /// (the defaults where it is silent).
     #[serde(default)]
     pub solver: Settings,
+    /// A problem written in phases: each phase on the normalized clock of
+    /// `time` (empty for one phase).
+    #[serde(default)]
+    pub phases: Vec<PhaseInfo>,
+}
+
+/// One phase of a problem written in phases. The phases share one
+/// normalized clock `tau` in [0, 1] (the problem's `time`); the phase's
+/// own time is `start + tau (end - start)`, and its states and controls
+/// are copies of their own in the problem's lists.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseInfo {
+    pub name: String,
+    pub start: TimeEnd,
+    pub end: TimeEnd,
+    /// Its states: (index in the problem's states, the name the user wrote).
+    pub states: Vec<(usize, String)>,
+    /// Its controls, likewise.
+    pub controls: Vec<(usize, String)>,
+}
+
+impl PhaseInfo {
+    /// The phase's time at the normalized time `tau`, for the static
+    /// variables' values `statics`.
+    pub fn time_at(&self, statics: &[f64], tau: f64) -> f64 {
+        let at = |e: TimeEnd| match e {
+            TimeEnd::Fixed(v) => v,
+            TimeEnd::Static(i) => statics.get(i).copied().unwrap_or(f64::NAN),
+        };
+        let (a, b) = (at(self.start), at(self.end));
+        a + tau * (b - a)
+    }
 }
 
 /// A `seed pso { ... }` block: the position states the swarm plans in and

@@ -21,7 +21,7 @@ mod pso_settings;
 
 pub use guess::{time_span, InitialGuess, TrajectoryFn};
 pub use info::{
-    ConstraintInfo, Dims, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
+    ConstraintInfo, Dims, PhaseInfo, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
 };
 pub use model::{GuessValues, OcpModel};
 pub use pattern::SparsityPattern;

@@ -449,8 +449,14 @@ impl<'a> Resolver<'a> {
         if let Some(f) = f {
             self.tf = f;
         }
-        // a declared `tf` / `t0` must be the end it names
-        for (name, end) in [("t0", self.t0), ("tf", self.tf)] {
+        // a declared `tf` / `t0` must be the end it names (with phases, the
+        // normalized clock's ends are 0 and 1 and the phases' ends are statics)
+        let ends = if self.phased {
+            vec![]
+        } else {
+            vec![("t0", self.t0), ("tf", self.tf)]
+        };
+        for (name, end) in ends {
             if let Some(Decl {
                 kind: DeclKind::Static,
                 index,

@@ -266,6 +266,8 @@ pub struct Resolved {
 
 struct Resolver<'a> {
     src: &'a SourceFile,
+    /// The file's phases were lowered (see `crate::phases`).
+    phased: bool,
     diags: Vec<Diagnostic>,
     globals: HashMap<String, Decl>,
     values: Vec<ValueData<'a>>,
@@ -378,6 +380,7 @@ pub fn resolve(
             .map(|(n, a, b)| (n.clone(), (*a, *b)))
             .collect(),
         lowered: 0,
+        phased: file.phased,
         depth: 0,
         too_big: false,
         top: Span::new(0, 0),
@@ -2346,6 +2349,7 @@ impl<'a> Resolver<'a> {
             final_fixed: final_fixed.iter().map(|f| f.map(|(v, _)| v)).collect(),
             seed,
             solver,
+            phases: self.phase_infos(&file.phases),
         };
         Some(Resolved {
             info,
@@ -2366,6 +2370,48 @@ impl<'a> Resolver<'a> {
             state_guess,
             control_guess,
         })
+    }
+
+    /// The lowered phases' ends and copies by index.
+    fn phase_infos(&mut self, layouts: &[ast::PhaseLayout]) -> Vec<ocp_core::problem::PhaseInfo> {
+        // a number a phase's time declares carries its unit (see
+        // `crate::phases`), so its value is in SI already
+        let end = |r: &mut Self, e: &Expr| match &e.kind {
+            ExprKind::Name(n) => match r.globals.get(&n.name) {
+                Some(Decl {
+                    kind: DeclKind::Static,
+                    index,
+                    ..
+                }) => TimeEnd::Static(*index),
+                _ => TimeEnd::Fixed(
+                    r.lower_const(e, "a phase's end")
+                        .map_or(f64::NAN, |(v, _)| v),
+                ),
+            },
+            _ => TimeEnd::Fixed(
+                r.lower_const(e, "a phase's end")
+                    .map_or(f64::NAN, |(v, _)| v),
+            ),
+        };
+        let index = |r: &Self, kind: DeclKind, names: &[(String, String)]| {
+            names
+                .iter()
+                .filter_map(|(copy, user)| match r.globals.get(copy) {
+                    Some(d) if d.kind == kind => Some((d.index, user.clone())),
+                    _ => None,
+                })
+                .collect()
+        };
+        layouts
+            .iter()
+            .map(|l| ocp_core::problem::PhaseInfo {
+                name: l.name.clone(),
+                start: end(self, &l.start),
+                end: end(self, &l.end),
+                states: index(self, DeclKind::State, &l.states),
+                controls: index(self, DeclKind::Control, &l.controls),
+            })
+            .collect()
     }
 
     /// `--set` names parameters: anything else is E097.

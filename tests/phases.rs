@@ -1,0 +1,120 @@
+//! Problems in phases (docs/ocp-language.md, section 1.17) against their
+//! closed-form optima, derived in the models' headers.
+
+mod common;
+use common::solve_json;
+
+#[test]
+fn the_waypoint_at_a_fixed_time_gives_the_cubic_spline() {
+    let j = solve_json(&["models/waypoint_energy.ocp", "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let obj = j["objective"].as_f64().unwrap();
+    assert!((obj - 12.0).abs() < 1e-8, "J = {obj}, closed form 12");
+    assert_eq!(j["verification"]["verified"], true, "{j}");
+    let phases = j["mesh"]["phases"].as_array().unwrap();
+    let spans: Vec<(String, f64, f64)> = phases
+        .iter()
+        .map(|p| {
+            (
+                p["name"].as_str().unwrap().to_string(),
+                p["start"].as_f64().unwrap(),
+                p["end"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        spans,
+        vec![("out".into(), 0.0, 1.0), ("back".into(), 1.0, 2.0)]
+    );
+}
+
+#[test]
+fn the_waypoint_at_a_free_time_is_passed_at_rest_halfway() {
+    let j = solve_json(&["models/waypoint_time.ocp", "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let (tf, t1) = (
+        j["statics"]["tf"].as_f64().unwrap(),
+        j["statics"]["t1"].as_f64().unwrap(),
+    );
+    assert!((tf - 4.0).abs() < 1e-8, "tf = {tf}, closed form 4");
+    // x(t1) = 1 is flat to second order in t1 at the optimum (v = 0 there):
+    // the constraint tolerance allows t1 a few parts in a million
+    assert!((t1 - 2.0).abs() < 1e-5, "t1 = {t1}, closed form 2");
+    assert_eq!(j["verification"]["verified"], true, "{j}");
+    // the switches, at each phase's own time: +1 to -1 at t = 1, -1 to +1 at t = 3
+    let mut at: Vec<f64> = j["mesh"]["switches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["t"].as_f64().unwrap())
+        .collect();
+    at.sort_by(f64::total_cmp);
+    assert_eq!(at.len(), 2, "{j}");
+    assert!(
+        (at[0] - 1.0).abs() < 1e-5 && (at[1] - 3.0).abs() < 1e-5,
+        "{at:?}"
+    );
+}
+
+/// A link that joins a shared state otherwise than by continuity replaces
+/// the default: a mass that drops by a stage's 1 kg at the boundary,
+/// then decays at the rate m' = -m in each phase of 1 s. m(2) = (m(0) e^-1
+/// - 1) e^-1, with m(0) = 3.
+#[test]
+fn a_link_replaces_the_continuity_of_its_state() {
+    let text = "problem staging;
+states { m; }
+dynamics { der(m) = -m; }
+phase one { time t in [0, 1]; }
+phase two { time t in [1, 2]; }
+link { two.m(t0) = one.m(tf) - 1; }
+initial { m = 3; }
+minimize -m(tf);
+solver { nodes = 12; }
+";
+    let dir = common::scratch_dir("phases");
+    let f = dir.join("staging.ocp");
+    std::fs::write(&f, text).unwrap();
+    let j = solve_json(&[f.to_str().unwrap(), "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let e = std::f64::consts::E;
+    let expect = (3.0 / e - 1.0) / e;
+    let obj = j["objective"].as_f64().unwrap();
+    assert!(
+        (obj + expect).abs() < 1e-9,
+        "-m(tf) = {obj}, closed form {}",
+        -expect
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Vector states shared by the phases are joined component by component:
+/// two double integrators, the first through the waypoint of
+/// `waypoint_energy.ocp` (J = 12), the second at rest (J = 0).
+#[test]
+fn vector_states_are_continuous_component_by_component() {
+    let text = "problem vec2;
+states { p[1..2]; v[1..2]; }
+controls { u[1..2]; }
+dynamics { for k in 1..2 { der(p[k]) = v[k]; der(v[k]) = u[k]; } }
+phase a { time t in [0, 1]; final { p[1] = 1; } }
+phase b { time t in [1, 2]; }
+initial { for k in 1..2 { p[k] = 0; v[k] = 0; } }
+final { for k in 1..2 { p[k] = 0; v[k] = 0; } }
+minimize integral(sum(k in 1..2, u[k]^2 / 2));
+solver { nodes = 16; }
+";
+    let model = ocp::compile_str("vec2.ocp", text).unwrap();
+    let sol = ocp::Solver::for_model(&model)
+        .solve(&model, &ocp::Guess::Auto)
+        .unwrap();
+    assert!(sol.is_success(), "{}", sol.status());
+    assert!(
+        (sol.objective() - 12.0).abs() < 1e-8,
+        "J = {}",
+        sol.objective()
+    );
+    // at the boundary both phases' copies agree, the waypoint's at 1
+    let (a_end, b_start) = (sol.state("a.p[1]", 1.0), sol.state("b.p[1]", 0.0));
+    assert!((a_end.unwrap() - 1.0).abs() < 1e-8 && (b_start.unwrap() - 1.0).abs() < 1e-8);
+}
