@@ -118,3 +118,47 @@ solver { nodes = 16; }
     let (a_end, b_start) = (sol.state("a.p[1]", 1.0), sol.state("b.p[1]", 0.0));
     assert!((a_end.unwrap() - 1.0).abs() < 1e-8 && (b_start.unwrap() - 1.0).abs() < 1e-8);
 }
+
+/// The outputs of a problem in phases are in each phase's own time, by the
+/// names the user wrote: the CSV runs from t = 0 to tf = 4 through the
+/// waypoint x = 1 at t1 = 2, and x is continuous there.
+#[test]
+fn outputs_are_in_each_phase_own_time() {
+    let dir = common::scratch_dir("phase-out");
+    let d = dir.to_str().unwrap();
+    let (code, _, err) = common::ocp(&["solve", "models/waypoint_time.ocp", "--quiet", "--out", d]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(dir.join("solution.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("phase,t,x,v,u"));
+    let rows: Vec<(String, f64, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].to_string(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect();
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    assert_eq!((first.0.as_str(), last.0.as_str()), ("out", "back"));
+    assert!(
+        first.1.abs() < 1e-12 && (last.1 - 4.0).abs() < 1e-6,
+        "{first:?} {last:?}"
+    );
+    assert!(
+        rows.windows(2).all(|w| w[1].1 >= w[0].1),
+        "time runs forwards"
+    );
+    let k = rows.iter().position(|r| r.0 == "back").unwrap();
+    let (end_out, start_back) = (&rows[k - 1], &rows[k]);
+    assert!((end_out.1 - 2.0).abs() < 1e-5 && (start_back.1 - end_out.1).abs() < 1e-12);
+    assert!((end_out.2 - 1.0).abs() < 1e-8 && (start_back.2 - 1.0).abs() < 1e-8);
+    let svg = std::fs::read_to_string(dir.join("states.svg")).unwrap();
+    assert!(
+        svg.contains("phases out, back"),
+        "the plot names its phases"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -259,7 +259,7 @@ fn write_output_file(model: &dyn OcpModel, sol: &OcpSolution, path: &str) -> Res
     let bytes = if path.ends_with(".json") {
         serde_json::to_string_pretty(&report::solution_json(model, sol, &d))?.into_bytes()
     } else {
-        report::solution_csv(model, &d).into_bytes()
+        report::solution_csv(model, sol, &d).into_bytes()
     };
     report::write_atomic(std::path::Path::new(path), &bytes)
         .with_context(|| format!("cannot write the solver output '{path}'"))
@@ -282,12 +282,18 @@ fn write_outputs(
         "solution.json",
         serde_json::to_string_pretty(&sj)?.as_bytes(),
     )?;
-    w("solution.csv", report::solution_csv(model, &d).as_bytes())?;
+    w(
+        "solution.csv",
+        report::solution_csv(model, sol, &d).as_bytes(),
+    )?;
     if let Some(svg) = report::trajectory_svg(model, sol, &d) {
         w("trajectory.svg", svg.as_bytes())?;
     }
-    w("states.svg", report::states_svg(model, &d).as_bytes())?;
-    w("controls.svg", report::controls_svg(model, &d).as_bytes())?;
+    w("states.svg", report::states_svg(model, sol, &d).as_bytes())?;
+    w(
+        "controls.svg",
+        report::controls_svg(model, sol, &d).as_bytes(),
+    )?;
     Ok(())
 }
 
@@ -689,9 +695,8 @@ fn print_summary(model: &dyn OcpModel, run: &RefinedSolution, guess: &str, t: &T
             .map(|(n, a, b)| format!("{n} [{a:.6}, {b:.6}]"))
             .collect();
         println!(
-            "phases    {}{unit} (solved together on the normalized clock {} in [0, 1]; the outputs list each phase's copies, {}.NAME, against it)",
+            "phases    {}{unit} (solved together, each on a normalized clock; its variables are {}.NAME and so on)",
             list.join(", "),
-            info.time.name,
             phases[0].0
         );
     }

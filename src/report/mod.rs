@@ -16,6 +16,8 @@ mod plot;
 pub use plane::trajectory_svg;
 pub use plot::{controls_svg, states_svg};
 
+mod phases;
+
 /// Writes `contents` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     let tmp = path.with_extension(format!(
@@ -123,12 +125,17 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
         "nodes": {"t": node_t, "states": node_states, "t_controls": control_t, "controls": node_controls},
         "dense": {"t": d.t, "states": ds, "controls": dc},
         "costates": costates,
+        "phases": phases::stitched(model, sol, d).map(|s| phases::json(&s)),
         "trajectory": serde_json::to_value(&sol.trajectory).unwrap_or(Value::Null),
     })
 }
 
-/// `solution.csv`: the dense grid, one row per time.
-pub fn solution_csv(model: &dyn OcpModel, d: &Dense) -> String {
+/// `solution.csv`: the dense grid, one row per time; for a problem in
+/// phases, each phase's samples in its own time by the names the user wrote.
+pub fn solution_csv(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> String {
+    if let Some(s) = phases::stitched(model, sol, d) {
+        return phases::csv(&s);
+    }
     let info = model.info();
     let mut s = String::from("t");
     for v in info.states.iter().chain(&info.controls) {

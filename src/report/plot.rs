@@ -2,6 +2,7 @@
 
 use super::Dense;
 use ocp_core::problem::OcpModel;
+use ocp_core::solve::OcpSolution;
 use std::fmt::Write as _;
 
 pub(super) fn esc(s: &str) -> String {
@@ -177,7 +178,7 @@ pub(super) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Time histories in a grid of small panels; `bounds` draws each variable's
-/// finite bounds as dashed lines.
+/// finite bounds as dashed lines, `marks` the phase boundaries as grey ones.
 fn panels(
     title: &str,
     time: &str,
@@ -185,6 +186,7 @@ fn panels(
     names: &[String],
     series: &[Vec<f64>],
     bounds: &[(f64, f64)],
+    marks: &[f64],
 ) -> String {
     let cols = if names.len() > 3 { 2 } else { 1 };
     let rows = names.len().div_ceil(cols).max(1);
@@ -225,53 +227,69 @@ fn panels(
                 f.polyline(&mut out, &[f.xr.0, f.xr.1], &[b, b], "#c33", 1.0, "4 3");
             }
         }
+        for &m in marks {
+            f.polyline(&mut out, &[m, m], &[f.yr.0, f.yr.1], "#888", 1.0, "2 3");
+        }
         f.polyline(&mut out, t, &series[k], "#1f5fbf", 1.6, "none");
     }
     out.push_str("</svg>\n");
     out
 }
 
-/// The states against time, a panel each.
-pub fn states_svg(model: &dyn OcpModel, d: &Dense) -> String {
-    let info = model.info();
-    let names: Vec<String> = info
-        .states
-        .iter()
-        .map(|v| label(&v.name, &v.unit))
-        .collect();
-    let series: Vec<Vec<f64>> = (0..names.len())
-        .map(|c| d.x.iter().map(|x| x[c]).collect())
-        .collect();
-    let bounds: Vec<(f64, f64)> = info.states.iter().map(|v| (v.lower, v.upper)).collect();
-    panels(
-        &format!("{}: states (dashed: bounds)", info.name),
-        &label(&info.time.name, &info.time.unit),
-        &d.t,
-        &names,
-        &series,
-        &bounds,
-    )
+/// The states against time, a panel each; a problem in phases in each
+/// phase's own time, the boundaries marked.
+pub fn states_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> String {
+    history(model, sol, d, true)
 }
 
 /// The controls against time with their bounds, a panel each.
-pub fn controls_svg(model: &dyn OcpModel, d: &Dense) -> String {
+pub fn controls_svg(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> String {
+    history(model, sol, d, false)
+}
+
+fn history(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense, states: bool) -> String {
     let info = model.info();
-    let names: Vec<String> = info
-        .controls
-        .iter()
-        .map(|v| label(&v.name, &v.unit))
-        .collect();
+    let what = if states { "states" } else { "controls" };
+    let title = format!("{}: {what} (dashed: bounds)", info.name);
+    if let Some(s) = super::phases::stitched(model, sol, d) {
+        let (cols, vals) = if states {
+            (&s.states, &s.x)
+        } else {
+            (&s.controls, &s.u)
+        };
+        let names: Vec<String> = cols.iter().map(|c| label(&c.name, &c.unit)).collect();
+        let series: Vec<Vec<f64>> = (0..cols.len())
+            .map(|c| vals.iter().map(|r| r[c]).collect())
+            .collect();
+        let bounds: Vec<(f64, f64)> = cols.iter().map(|c| c.bounds).collect();
+        return panels(
+            &format!(
+                "{title}; phases {} (dotted: their boundaries)",
+                s.names.join(", ")
+            ),
+            &info.time.name,
+            &s.t,
+            &names,
+            &series,
+            &bounds,
+            &s.boundaries,
+        );
+    }
+    let vars = if states { &info.states } else { &info.controls };
+    let rows = if states { &d.x } else { &d.u };
+    let names: Vec<String> = vars.iter().map(|v| label(&v.name, &v.unit)).collect();
     let series: Vec<Vec<f64>> = (0..names.len())
-        .map(|c| d.u.iter().map(|u| u[c]).collect())
+        .map(|c| rows.iter().map(|x| x[c]).collect())
         .collect();
-    let bounds: Vec<(f64, f64)> = info.controls.iter().map(|v| (v.lower, v.upper)).collect();
+    let bounds: Vec<(f64, f64)> = vars.iter().map(|v| (v.lower, v.upper)).collect();
     panels(
-        &format!("{}: controls (dashed: bounds)", info.name),
+        &title,
         &label(&info.time.name, &info.time.unit),
         &d.t,
         &names,
         &series,
         &bounds,
+        &[],
     )
 }
 
