@@ -162,3 +162,24 @@ fn outputs_are_in_each_phase_own_time() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A vehicle through a waypoint at a free time: the boat of
+/// `models/boat_waypoint.ocp` goes straight to the waypoint and straight
+/// on, t1 = sqrt(5), tf = sqrt(5) + sqrt(13).
+#[test]
+fn the_boat_goes_straight_through_its_waypoint() {
+    let j = solve_json(&["models/boat_waypoint.ocp", "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let (t1, tf) = (
+        j["statics"]["t1"].as_f64().unwrap(),
+        j["statics"]["tf"].as_f64().unwrap(),
+    );
+    let (a, b) = (5f64.sqrt(), 13f64.sqrt());
+    assert!((t1 - a).abs() < 1e-8, "t1 = {t1}, closed form {a}");
+    assert!(
+        (tf - a - b).abs() < 1e-8,
+        "tf = {tf}, closed form {}",
+        a + b
+    );
+    assert_eq!(j["verification"]["verified"], true, "{j}");
+}
