@@ -183,3 +183,22 @@ fn the_boat_goes_straight_through_its_waypoint() {
     );
     assert_eq!(j["verification"]["verified"], true, "{j}");
 }
+
+/// The Delta III ascent of `models/delta_iii.ocp`: four phases, boosters and
+/// the first stage dropped by links, the orbit given by five elements. The
+/// reference is an independent solver's answer on the same data (YAPSS,
+/// 7529.712287 kg); about 20 s in release, so it runs with `--ignored`.
+#[test]
+#[ignore = "about 20 s in a release build: cargo test --release --test phases -- --ignored"]
+fn the_delta_iii_ascent_delivers_the_reference_mass() {
+    let j = solve_json(&["models/delta_iii.ocp", "--quiet"]);
+    assert!(
+        matches!(j["status"].as_str(), Some("Solved" | "SolvedAcceptable")),
+        "{j}"
+    );
+    let m = j["objective"].as_f64().unwrap();
+    assert!((m - 7529.712287).abs() < 1e-6 * 7529.712287, "m(tf) = {m}");
+    assert_eq!(j["verification"]["verified"], true, "{j}");
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!((tf - 924.139).abs() < 1e-3, "tf = {tf}");
+}

@@ -20,6 +20,43 @@ fn sample(v: &VariableInfo, rng: &mut Rng) -> f64 {
     }
 }
 
+/// Whether a family's values are all finite at `z`.
+fn finite_at(z: &[f64], n_out: usize, f: impl Fn(&[f64], &mut [f64])) -> bool {
+    let mut out = vec![0.0; n_out];
+    f(z, &mut out);
+    out.iter().all(|v| v.is_finite())
+}
+
+/// Points of the point and endpoint families a little off the model's
+/// default guess, for a model whose functions are not finite in the box
+/// the random points come from (a rocket's atmosphere at a radius of a
+/// few metres overflows): the guess is where the solver evaluates them.
+fn near_guess(m: &dyn OcpModel, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
+    let g = ocp_core::seed::default_guess(m);
+    let (t0, tf) = g.times(m);
+    let off = |v: f64, rng: &mut Rng| v + 1e-3 * (1.0 + v.abs()) * rng.range(-1.0, 1.0);
+    let tau = rng.range(0.05, 0.95);
+    let (x, u) = (g.trajectory)(tau);
+    let mut z: Vec<f64> = x
+        .iter()
+        .chain(&u)
+        .chain(&g.statics)
+        .map(|&v| off(v, rng))
+        .collect();
+    z.push(t0 + tau * (tf - t0));
+    let (x0, _) = (g.trajectory)(0.0);
+    let (xf, _) = (g.trajectory)(1.0);
+    let n_int = m.info().dims().n_integral;
+    let mut e: Vec<f64> = x0
+        .iter()
+        .chain(&xf)
+        .chain(&g.statics)
+        .map(|&v| off(v, rng))
+        .collect();
+    e.extend((0..n_int).map(|_| rng.range(-2.0, 2.0)));
+    (z, e)
+}
+
 type Eval<'a> = Box<dyn Fn(&[f64], &mut [f64]) + 'a>;
 type WeightedEval<'a> = &'a dyn Fn(&[f64], &[f64], &mut [f64]);
 
@@ -157,6 +194,9 @@ fn jacobians_and_hessians_match_finite_differences_for_every_model() {
             z.extend(info.controls.iter().map(|v| sample(v, &mut rng)));
             z.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
             z.push(rng.range(0.0, 1.0));
+            if !finite_at(&z, d.point_outputs(), |z, o| m.point(z, o)) {
+                z = near_guess(m, &mut rng).0;
+            }
             let name = format!("{f} point family, trial {trial}");
             check_family(
                 &name,
@@ -173,6 +213,9 @@ fn jacobians_and_hessians_match_finite_differences_for_every_model() {
             e.extend(info.states.iter().map(|v| sample(v, &mut rng)));
             e.extend(info.statics.iter().map(|v| sample(v, &mut rng)));
             e.extend((0..d.n_integral).map(|_| rng.range(-2.0, 2.0)));
+            if !finite_at(&e, d.endpoint_outputs(), |z, o| m.endpoint(z, o)) {
+                e = near_guess(m, &mut rng).1;
+            }
             let name = format!("{f} endpoint family, trial {trial}");
             check_family(
                 &name,
