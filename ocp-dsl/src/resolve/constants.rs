@@ -158,7 +158,10 @@ impl<'a> Resolver<'a> {
                                 );
                             }
                         }
-                        let v = in_declared(v, u, self.tables[t].col_si[col]);
+                        // a row longer than the columns is reported where the
+                        // rows are checked; its extra cells are plain numbers
+                        let si = self.tables[t].col_si.get(col).copied().unwrap_or(1.0);
+                        let v = in_declared(v, u, si);
                         self.tables[t].cells[row][col] = Slot::Done(v, u);
                         Some(L {
                             ex: Ex::constant(v),
