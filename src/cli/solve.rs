@@ -151,21 +151,7 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let mut summary = summary_json(model, run, &kind, &times);
     summary = add_verification(&summary, report);
     summary = add_candidates(&summary, &solution);
-    let mut notes = scale_notes(model, sol, settings.gpm.scaling);
-    if let Some(n) = penalty_hint(model, run, &settings) {
-        notes.push(n);
-    }
-    if sol.sqp.elastic_restart {
-        use ocp_core::sqp::{ELASTIC_STREAK, RESTART_PENALTY};
-        notes.push(format!(
-            "the SQP started again from the guess with elastic_penalty = {RESTART_PENALTY:.0e} after {ELASTIC_STREAK} elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = {RESTART_PENALTY:.0e} in its solver block saves those iterations (see docs/solver.md)"
-        ));
-    }
-    if let Some(e) = sol.sqp.saddle {
-        notes.push(format!(
-            "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints, and a point beside it along that direction has a lower merit), and the solve from there did not end lower; another guess may"
-        ));
-    }
+    let notes = notes_of(model, run, &settings);
     if !notes.is_empty() {
         let mut v: serde_json::Value = serde_json::from_str(&summary).unwrap_or_default();
         v["notes"] = serde_json::json!(notes);
@@ -194,6 +180,28 @@ pub fn run(args: &mut Args) -> Result<i32> {
         }
     }
     Ok(if sol.status.is_success() { 0 } else { 3 })
+}
+
+/// The summary's notes: suspect scaling, the control-penalty hint, the
+/// SQP's restart and a saddle point left.
+fn notes_of(model: &dyn OcpModel, run: &RefinedSolution, settings: &Settings) -> Vec<String> {
+    let sol = &run.solution;
+    let mut notes = scale_notes(model, sol, settings.gpm.scaling);
+    if let Some(n) = penalty_hint(model, run, settings) {
+        notes.push(n);
+    }
+    if sol.sqp.elastic_restart {
+        use ocp_core::sqp::{ELASTIC_STREAK, RESTART_PENALTY};
+        notes.push(format!(
+            "the SQP started again from the guess with elastic_penalty = {RESTART_PENALTY:.0e} after {ELASTIC_STREAK} elastic QPs in a row (its first steps had traded feasibility for the objective); if the model needs that, elastic_penalty = {RESTART_PENALTY:.0e} in its solver block saves those iterations (see docs/solver.md)"
+        ));
+    }
+    if let Some(e) = sol.sqp.saddle {
+        notes.push(format!(
+            "the solution is a saddle point of the NLP (eigenvalue {e:.3e} of the reduced Hessian on the active constraints, and a point beside it along that direction has a lower merit), and the solve from there did not end lower; another guess may"
+        ));
+    }
+    notes
 }
 
 /// A hint when the refinement stopped because a finer mesh's SQP ran out
