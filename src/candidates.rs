@@ -4,10 +4,11 @@
 //! answers, not by the seeds' lengths.
 
 use crate::guess::Seed;
+use crate::solver::qp_solver;
 use crate::Error;
 use ocp_core::observe::{Observer, Silent};
 use ocp_core::problem::Sense;
-use ocp_core::qp::{solver_for, QpStats};
+use ocp_core::qp::QpStats;
 use ocp_core::seed::corridor::Class;
 use ocp_core::seed::pso::{block_map, class_of_trajectory, PsoSettings};
 use ocp_core::settings::QpBackend;
@@ -95,15 +96,10 @@ pub(crate) fn contest(
         let started = Instant::now();
         let quiet = Silent;
         let obs: &dyn Observer = if i == 0 { observer } else { &quiet };
-        let outcome = solver_for(backend)
-            .ok_or_else(|| Error::Backend {
-                name: backend.name().into(),
-                available: ocp_core::qp::backends().join(", "),
-            })
-            .and_then(|mut qp| {
-                let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
-                Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
-            });
+        let outcome = qp_solver(backend).and_then(|mut qp| {
+            let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
+            Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
+        });
         if let Ok(mut r) = results.lock() {
             r[i] = Some(outcome);
         }

@@ -4,7 +4,7 @@ use crate::candidates::{contest, Candidate, Contestants};
 use crate::guess::{self, Guess, PsoReport};
 use crate::Error;
 use ocp_core::observe::{Event, Observer, Silent};
-use ocp_core::settings::Settings;
+use ocp_core::settings::{QpBackend, Settings};
 use ocp_core::solve::{
     solve_refined, trajectory_guess, MeshOutcome, OcpSolution, RefinedSolution, SolveOptions,
 };
@@ -141,10 +141,7 @@ impl<'o> Solver<'o> {
 
     /// A QP solver of the settings' backend.
     fn qp(&self) -> Result<Box<dyn ocp_core::qp::QpSolver>, Error> {
-        ocp_core::qp::solver_for(self.settings.qp).ok_or_else(|| Error::Backend {
-            name: self.settings.qp.name().into(),
-            available: ocp_core::qp::backends().join(", "),
-        })
+        qp_solver(self.settings.qp)
     }
 }
 
@@ -223,4 +220,12 @@ impl Solution {
     pub fn mesh_outcome(&self) -> MeshOutcome {
         self.run.outcome
     }
+}
+
+/// A QP solver of `backend`, or the error naming the backends compiled in.
+pub(crate) fn qp_solver(backend: QpBackend) -> Result<Box<dyn ocp_core::qp::QpSolver>, Error> {
+    ocp_core::qp::solver_for(backend).ok_or_else(|| Error::Backend {
+        name: backend.name().into(),
+        available: ocp_core::qp::backends().join(", "),
+    })
 }

@@ -259,49 +259,18 @@ impl Plan {
     /// into `out`; the renaming of its names.
     fn copy_phase(&self, k: usize, p: &Phase, out: &mut Blocks) -> Renamer {
         let (pname, ts, te, tspan) = &self.times[k];
-        let own = |want: fn(&Item) -> Option<&Vec<ConItem>>| -> Vec<ConItem> {
-            p.items
-                .iter()
-                .filter_map(|(i, _)| want(i))
-                .flatten()
-                .cloned()
-                .collect()
-        };
-        let decls = |want: fn(&Item) -> Option<&Vec<VarDecl>>| -> Vec<VarDecl> {
-            p.items
-                .iter()
-                .filter_map(|(i, _)| want(i))
-                .flatten()
-                .cloned()
-                .collect()
-        };
-        let ps: Vec<VarDecl> = self
-            .global_states
-            .iter()
-            .cloned()
-            .chain(decls(|i| match i {
-                Item::States(v) => Some(v),
-                _ => None,
-            }))
-            .collect();
-        let pc: Vec<VarDecl> = self
-            .global_controls
-            .iter()
-            .cloned()
-            .chain(decls(|i| match i {
-                Item::Controls(v) => Some(v),
-                _ => None,
-            }))
-            .collect();
-        let pd: Vec<DefItem> = self
-            .global_defines
-            .iter()
-            .cloned()
-            .chain(p.items.iter().flat_map(|(i, _)| match i {
-                Item::Define(v) => v.clone(),
-                _ => Vec::new(),
-            }))
-            .collect();
+        let ps = gathered(&self.global_states, &p.items, |i| match i {
+            Item::States(v) => Some(v),
+            _ => None,
+        });
+        let pc = gathered(&self.global_controls, &p.items, |i| match i {
+            Item::Controls(v) => Some(v),
+            _ => None,
+        });
+        let pd = gathered(&self.global_defines, &p.items, |i| match i {
+            Item::Define(v) => Some(v),
+            _ => None,
+        });
         let r = self.phase_renamer(pname, ts, te, *tspan, &ps, &pc, &pd);
         let b = &mut out.blocks;
         let copy = |d: &VarDecl| VarDecl {
@@ -316,14 +285,10 @@ impl Plan {
         b.controls.extend(pc.iter().map(copy));
         b.defines
             .extend(pd.iter().map(|d| r.def_item(d, pname, &none)));
-        let own_dynamics: Vec<DynItem> = p
-            .items
-            .iter()
-            .flat_map(|(i, _)| match i {
-                Item::Dynamics(v) => v.clone(),
-                _ => Vec::new(),
-            })
-            .collect();
+        let own_dynamics = gathered(&[], &p.items, |i| match i {
+            Item::Dynamics(v) => Some(v),
+            _ => None,
+        });
         let dyns = if own_dynamics.is_empty() {
             &self.global_dynamics
         } else {
@@ -331,7 +296,7 @@ impl Plan {
         };
         b.dynamics.extend(dyns.iter().map(|d| r.dyn_item(d, &none)));
         let prefix = Some(pname.as_str());
-        let path = own(|i| match i {
+        let path = gathered(&[], &p.items, |i| match i {
             Item::Path(v) => Some(v),
             _ => None,
         });
@@ -341,13 +306,13 @@ impl Plan {
                 .chain(&path)
                 .map(|c| r.con_item(c, prefix, &none)),
         );
-        let initial = own(|i| match i {
+        let initial = gathered(&[], &p.items, |i| match i {
             Item::Initial(v) => Some(v),
             _ => None,
         });
         b.initial
             .extend(initial.iter().map(|c| r.con_item(c, prefix, &none)));
-        let fin = own(|i| match i {
+        let fin = gathered(&[], &p.items, |i| match i {
             Item::Final(v) => Some(v),
             _ => None,
         });
@@ -583,6 +548,20 @@ impl Plan {
         }
         out
     }
+}
+
+/// The entries of the blocks outside the phases (`global`), then those of
+/// the phase's own blocks that `want` picks.
+fn gathered<T: Clone>(
+    global: &[T],
+    items: &[(Item, Span)],
+    want: fn(&Item) -> Option<&Vec<T>>,
+) -> Vec<T> {
+    global
+        .iter()
+        .chain(items.iter().filter_map(|(i, _)| want(i)).flatten())
+        .cloned()
+        .collect()
 }
 
 /// The lowered file's blocks as they are gathered.
