@@ -45,8 +45,11 @@ impl OptionValue {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum QpBackend {
-    /// The built-in sparse interior-point method (default).
+    /// `condensed` on a mesh of one interval, `ipm` on the others
+    /// (default).
     #[default]
+    Auto,
+    /// The built-in sparse interior-point method.
     Ipm,
     /// Clarabel, a pure-Rust conic interior-point solver.
     Clarabel,
@@ -57,16 +60,21 @@ pub enum QpBackend {
     /// hands on (`active_set`).
     #[serde(rename = "active_set")]
     ActiveSet,
+    /// The equality rows eliminated and a dense dual active-set method on
+    /// the rest, for QPs small enough once condensed (`condensed`).
+    Condensed,
 }
 
 impl QpBackend {
     /// The name used in `solver { qp = ...; }`.
     pub fn name(self) -> &'static str {
         match self {
+            QpBackend::Auto => "auto",
             QpBackend::Ipm => "ipm",
             QpBackend::Clarabel => "clarabel",
             QpBackend::Osqp => "osqp",
             QpBackend::ActiveSet => "active_set",
+            QpBackend::Condensed => "condensed",
         }
     }
 }
@@ -98,7 +106,7 @@ pub struct Settings {
     pub sqp: SqpSettings,
     /// `scaling` (`bounds` or `none`) and `control_penalty`: the transcription.
     pub gpm: GpmSettings,
-    /// `qp`: the QP backend (default `ipm`).
+    /// `qp`: the QP backend (default `auto`).
     pub qp: QpBackend,
     /// `mesh`: fixed or hp-refined (default fixed).
     pub mesh: MeshMode,
@@ -175,7 +183,7 @@ const SCHEMA: &[(&str, Kind)] = &[
     ("output", Kind::Text),
     (
         "qp",
-        Kind::Choice(&["ipm", "clarabel", "osqp", "active_set"]),
+        Kind::Choice(&["auto", "ipm", "clarabel", "osqp", "active_set", "condensed"]),
     ),
     ("time_limit", Kind::Positive),
     ("mesh", Kind::Choice(&["none", "hp"])),
@@ -278,7 +286,9 @@ impl Settings {
                     "clarabel" => QpBackend::Clarabel,
                     "osqp" => QpBackend::Osqp,
                     "active_set" => QpBackend::ActiveSet,
-                    _ => QpBackend::Ipm,
+                    "condensed" => QpBackend::Condensed,
+                    "ipm" => QpBackend::Ipm,
+                    _ => QpBackend::Auto,
                 }
             }
             "print_level" => self.print_level = n as u32,

@@ -107,6 +107,7 @@ fn solve_warm<'m>(
         .filter(|(g, s)| s.sqp.lambda.len() == g.layout.m && s.sqp.x.len() == g.layout.n)
         .map(|(g, s)| gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0))
         .filter(|l| l.iter().all(|v| v.is_finite()));
+    qp.set_intervals(gpm.mesh.intervals.len());
     let r = sqp::solve_from(&gpm, &x0, lambda0.as_deref(), &options.sqp, qp, observer);
     let sol = solution_of(&gpm, r);
     Ok((gpm, sol))
@@ -481,6 +482,7 @@ fn solve_again(
     qp: &mut dyn QpSolver,
     observer: &dyn Observer,
 ) -> Option<OcpSolution> {
+    qp.set_intervals(gpm.mesh.intervals.len());
     let r = sqp::solve_from(
         gpm,
         &sol.sqp.x,

@@ -274,13 +274,12 @@ fn interior_point_method_reports_an_infeasible_qp_infeasible() {
     assert_eq!(ipm.solve(&qp).status, QpStatus::Infeasible);
 }
 
-#[test]
-fn active_set_alone_hot_starts_a_sequence_of_qps() {
-    use ocp_core::qp::{ActiveSetQp, ClarabelQp, QpSolver};
-    // a sequence of QPs of one pattern whose data drift as an SQP's do,
-    // with many active bounds and rows: every one solved by the active-set
-    // method itself (no fallback), hot-started from the previous working
-    // set, and matching Clarabel's answer
+/// A sequence of QPs of one pattern whose data drift as an SQP's do, with
+/// many active bounds and rows, each solved by `solve` (a backend alone,
+/// `None` when it would hand the QP on): every one solved, and matching
+/// Clarabel's answer.
+fn drifting_sequence(solve: &mut dyn FnMut(&QpData) -> Option<ocp_core::qp::QpSolution>) {
+    use ocp_core::qp::{ClarabelQp, QpSolver};
     let mut seed = 7u64;
     let mut rnd = || {
         seed ^= seed << 13;
@@ -292,10 +291,6 @@ fn active_set_alone_hot_starts_a_sequence_of_qps() {
     let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
     let ad0: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
     let q0: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
-    let mut active = ActiveSetQp::default();
-    // the budget after which the SQP hands a QP on is a cost policy; this
-    // test is about the answers
-    active.max_iter = 1000;
     for step in 0..12 {
         let t = 0.02 * step as f64;
         let mut pd = vec![0.0; n * n];
@@ -340,9 +335,7 @@ fn active_set_alone_hot_starts_a_sequence_of_qps() {
             lb: &lb,
             ub: &ub,
         };
-        let s = active
-            .solve_own(&data)
-            .unwrap_or_else(|| panic!("step {step}: the active-set method gave up"));
+        let s = solve(&data).unwrap_or_else(|| panic!("step {step}: the method gave up"));
         assert_eq!(s.status, QpStatus::Solved, "step {step}");
         let r = ClarabelQp::default().solve(&data);
         assert!(r.status.usable());
@@ -371,6 +364,101 @@ fn active_set_alone_hot_starts_a_sequence_of_qps() {
             "step {step}: {res:?}"
         );
     }
+}
+
+#[test]
+fn active_set_alone_hot_starts_a_sequence_of_qps() {
+    use ocp_core::qp::ActiveSetQp;
+    let mut active = ActiveSetQp::default();
+    // the budget after which the SQP hands a QP on is a cost policy; this
+    // test is about the answers
+    active.max_iter = 1000;
+    drifting_sequence(&mut |qp| active.solve_own(qp));
     assert_eq!(active.stats.fallbacks, 0);
     assert_eq!(active.stats.hot_starts, 11);
+}
+
+#[test]
+fn condensed_alone_hot_starts_a_sequence_of_qps() {
+    use ocp_core::qp::CondensedQp;
+    let mut condensed = CondensedQp::default();
+    drifting_sequence(&mut |qp| condensed.solve_own(qp));
+    assert_eq!(condensed.stats.hot_starts, 11);
+}
+
+#[test]
+fn condensed_alone_solves_known_qps() {
+    use ocp_core::qp::CondensedQp;
+    // the QP of known_solution_...: d = (0, 1), y = (2, 0)
+    let p = dense_to_csc(2, 2, &[2.0, 0.0, 0.0, 2.0], true);
+    let a = dense_to_csc(2, 2, &[1.0, 1.0, 1.0, -1.0], false);
+    let mut qp = CondensedQp::default();
+    let s = qp
+        .solve_own(&QpData {
+            p: &p,
+            q: &[-2.0, -4.0],
+            a: &a,
+            l: &[1.0, f64::NEG_INFINITY],
+            u: &[1.0, 0.5],
+            lb: &[-10.0, -10.0],
+            ub: &[10.0, 10.0],
+        })
+        .expect("condensed");
+    assert_eq!(s.status, QpStatus::Solved);
+    assert!(
+        s.d[0].abs() < 1e-9 && (s.d[1] - 1.0).abs() < 1e-9,
+        "{:?}",
+        s.d
+    );
+    assert!(
+        (s.y[0] - 2.0).abs() < 1e-9 && s.y[1].abs() < 1e-9,
+        "{:?}",
+        s.y
+    );
+    // an active row, an active bound and a fixed variable, as in
+    // interior_point_method_alone_solves_known_qps: d = (1, 2, 0.5),
+    // y = 1, z2 = 1, z1 = 0 and z3 = -5e-9 (the curvature at d3 = 0.5)
+    let p = dense_to_csc(
+        3,
+        3,
+        &[1e-8, 0.0, 0.0, 0.0, 1e-8, 0.0, 0.0, 0.0, 1e-8],
+        true,
+    );
+    let a = dense_to_csc(1, 3, &[1.0, 1.0, 0.0], false);
+    let s = qp
+        .solve_own(&QpData {
+            p: &p,
+            q: &[-1.0, -2.0, 0.0],
+            a: &a,
+            l: &[f64::NEG_INFINITY],
+            u: &[3.0],
+            lb: &[0.0, 0.0, 0.5],
+            ub: &[10.0, 2.0, 0.5],
+        })
+        .expect("condensed");
+    assert_eq!(s.status, QpStatus::Solved);
+    let want = [1.0, 2.0, 0.5];
+    for j in 0..3 {
+        assert!((s.d[j] - want[j]).abs() < 1e-9, "{:?}", s.d);
+    }
+    assert!((s.y[0] - 1.0).abs() < 1e-7, "{:?}", s.y);
+    let zw = [0.0, 1.0, -0.5e-8];
+    for j in 0..3 {
+        assert!((s.z[j] - zw[j]).abs() < 1e-7, "{:?}", s.z);
+    }
+    // a target outside the equality's reach is infeasible
+    let p = dense_to_csc(2, 2, &[1.0, 0.0, 0.0, 1.0], true);
+    let a = dense_to_csc(1, 2, &[1.0, 1.0], false);
+    let s = qp
+        .solve_own(&QpData {
+            p: &p,
+            q: &[0.0, 0.0],
+            a: &a,
+            l: &[5.0],
+            u: &[5.0],
+            lb: &[0.0, 0.0],
+            ub: &[1.0, 1.0],
+        })
+        .expect("condensed");
+    assert_eq!(s.status, QpStatus::Infeasible);
 }

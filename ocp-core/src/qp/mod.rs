@@ -1,5 +1,6 @@
 //! Convex quadratic programs and the [`QpSolver`] trait with its backends
-//! ([`IpmQp`], the default; [`ClarabelQp`]; `OsqpQp` with the feature):
+//! ([`AutoQp`], the default, choosing between [`CondensedQp`] and
+//! [`IpmQp`]; [`ActiveSetQp`]; [`ClarabelQp`]; `OsqpQp` with the feature):
 //!
 //! ```text
 //! min 1/2 d'Pd + q'd   s.t.   l <= A d <= u,   lb <= d <= ub
@@ -13,6 +14,7 @@
 
 mod active_set;
 mod clarabel;
+mod condensed;
 mod ipm;
 mod kkt;
 #[cfg(feature = "osqp")]
@@ -21,6 +23,7 @@ mod scaling;
 
 pub use self::active_set::ActiveSetQp;
 pub use self::clarabel::ClarabelQp;
+pub use self::condensed::CondensedQp;
 pub use self::ipm::IpmQp;
 #[cfg(feature = "osqp")]
 pub use self::osqp::OsqpQp;
@@ -141,6 +144,44 @@ pub trait QpSolver {
     fn stats(&self) -> QpStats {
         QpStats::default()
     }
+    /// Told before an SQP solve how many mesh intervals its QPs' rows come
+    /// from, for a backend that picks its method by the structure (the
+    /// others ignore it).
+    fn set_intervals(&mut self, _intervals: usize) {}
+}
+
+/// `qp = auto`: the condensed method where the mesh is one interval (its
+/// collocation matrix couples every node, so the sparse factors are dense
+/// anyway and few variables are left once the defects are eliminated), the
+/// interior-point method on meshes of several intervals, whose banded KKT
+/// matrices it factors in time linear in the mesh.
+#[derive(Debug, Default)]
+pub struct AutoQp {
+    condensed: CondensedQp,
+    ipm: IpmQp,
+    one_interval: bool,
+}
+
+impl QpSolver for AutoQp {
+    fn name(&self) -> &'static str {
+        "auto"
+    }
+
+    fn solve(&mut self, qp: &QpData) -> QpSolution {
+        if self.one_interval {
+            self.condensed.solve(qp)
+        } else {
+            self.ipm.solve(qp)
+        }
+    }
+
+    fn stats(&self) -> QpStats {
+        self.condensed.stats() + self.ipm.stats()
+    }
+
+    fn set_intervals(&mut self, intervals: usize) {
+        self.one_interval = intervals == 1;
+    }
 }
 
 /// Counts over the solves of one QP solver, for the bench.
@@ -172,14 +213,17 @@ impl std::ops::Add for QpStats {
     }
 }
 
-/// The available backends by name: `ipm` (the default: our interior-point
-/// method, Clarabel deciding the QPs it does not settle) and `clarabel`
-/// always, `osqp` with the feature.
+/// The available backends by name: `auto` (the default), `ipm` (our
+/// interior-point method, Clarabel deciding the QPs it does not settle),
+/// `active_set`, `condensed` and `clarabel` always, `osqp` with the
+/// feature.
 pub fn backend(name: &str) -> Option<Box<dyn QpSolver>> {
     match name {
+        "auto" => Some(Box::new(AutoQp::default())),
         "clarabel" => Some(Box::new(ClarabelQp::default())),
         "ipm" => Some(Box::new(IpmQp::default())),
         "active_set" => Some(Box::new(ActiveSetQp::default())),
+        "condensed" => Some(Box::new(CondensedQp::default())),
         #[cfg(feature = "osqp")]
         "osqp" => Some(Box::new(OsqpQp::default())),
         _ => None,
@@ -193,7 +237,7 @@ pub fn solver_for(choice: crate::settings::QpBackend) -> Option<Box<dyn QpSolver
 
 /// Names of the backends compiled in.
 pub fn backends() -> Vec<&'static str> {
-    let mut v = vec!["ipm", "clarabel", "active_set"];
+    let mut v = vec!["auto", "ipm", "clarabel", "active_set", "condensed"];
     if cfg!(feature = "osqp") {
         v.push("osqp");
     }

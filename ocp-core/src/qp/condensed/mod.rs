@@ -1,0 +1,251 @@
+//! A condensed QP backend: the equality rows eliminated once per QP, and
+//! a dense dual active-set method, hot-started from the previous QP's
+//! working set, on what is left (`qp = condensed`).
+//!
+//! On one mesh interval the collocation matrix couples every node of a
+//! state, so the sparse KKT factors are dense anyway, while the variables
+//! left once the defects are eliminated are few (the controls and the
+//! free end time, a few hundred at most). There, one dense LU of the
+//! equality rows and one Cholesky factor of the reduced Hessian cost less
+//! than the sparse method's factorization, and a change of the working
+//! set costs O(k^2) plane rotations instead of a bordered sparse solve
+//! ([`goldfarb`]). A QP too large for the dense work, with dependent
+//! equality rows, or with a reduced Hessian that is not positive definite
+//! goes to the interior-point backend, as does one whose answer does not
+//! check; that answer's working set still starts the next QP.
+
+mod goldfarb;
+mod reduce;
+
+use super::kkt::Kind;
+use super::scaling::Scaling;
+use super::{IpmQp, QpData, QpSolution, QpSolver, QpStats, QpStatus};
+use crate::sparse::norm_inf;
+use goldfarb::End;
+
+/// A constraint of the QP: a row of `A` or a variable's bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Con {
+    Row(usize),
+    Var(usize),
+}
+
+/// One QP shape and the working set its last QP ended with.
+struct Slot {
+    key: u64,
+    last: Vec<(Con, i8)>,
+    /// QPs of this shape to hand on directly: after one ran out of
+    /// changes (an SQP's elastic QPs, whose many slacks each enter the
+    /// working set one change at a time), the next ones would too.
+    skip: usize,
+}
+
+/// The QPs of a shape handed on after one ran out of changes.
+const BACKOFF: usize = 2;
+
+/// How many shapes are kept (the SQP's QP, its elastic QP, one more).
+const CACHE: usize = 3;
+
+/// The condensed backend (`qp = condensed`).
+pub struct CondensedQp {
+    /// Relative tolerance on the constraints.
+    pub tol: f64,
+    cache: Vec<Slot>,
+    /// Solves the QPs this method does not.
+    pub fallback: IpmQp,
+    /// Counts over this method's own solves (the fallback keeps its own).
+    pub stats: QpStats,
+}
+
+impl Default for CondensedQp {
+    fn default() -> Self {
+        CondensedQp {
+            tol: 1e-9,
+            cache: Vec::new(),
+            fallback: IpmQp::default(),
+            stats: QpStats::default(),
+        }
+    }
+}
+
+impl std::fmt::Debug for CondensedQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CondensedQp")
+            .field("tol", &self.tol)
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+/// A fingerprint of `qp`'s shape.
+fn shape_key(qp: &QpData, kinds: &[Kind]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (qp.n(), qp.m()).hash(&mut h);
+    (&qp.a.colptr, &qp.a.rowval).hash(&mut h);
+    kinds.hash(&mut h);
+    (0..qp.n())
+        .filter(|&j| qp.lb[j] == qp.ub[j])
+        .for_each(|j| j.hash(&mut h));
+    h.finish()
+}
+
+/// The inequality constraints at a bound with a multiplier in `sol`.
+fn working_of(qp: &QpData, kinds: &[Kind], sol: &QpSolution) -> Vec<(Con, i8)> {
+    let mut ad = vec![0.0; qp.m()];
+    qp.a.mul_add(&sol.d, &mut ad);
+    let thr = 1e-8 * (1.0 + norm_inf(&sol.y).max(norm_inf(&sol.z)));
+    let side = |mult: f64, v: f64, lo: f64, hi: f64| {
+        let near = |b: f64| (v - b).abs() <= 1e-6 * (1.0 + b.abs());
+        if mult > thr && near(hi) {
+            1
+        } else if mult < -thr && near(lo) {
+            -1
+        } else {
+            0
+        }
+    };
+    let rows = (0..qp.m())
+        .filter(|&i| kinds[i] == Kind::Ineq)
+        .map(|i| (Con::Row(i), side(sol.y[i], ad[i], qp.l[i], qp.u[i])));
+    let vars = (0..qp.n())
+        .filter(|&j| qp.lb[j] != qp.ub[j])
+        .map(|j| (Con::Var(j), side(sol.z[j], sol.d[j], qp.lb[j], qp.ub[j])));
+    rows.chain(vars).filter(|&(_, s)| s != 0).collect()
+}
+
+/// `P d + q + A'y + z`.
+fn residual(qp: &QpData, d: &[f64], y: &[f64], z: &[f64]) -> Vec<f64> {
+    let mut r: Vec<f64> = qp.q.iter().zip(z).map(|(a, b)| a + b).collect();
+    qp.p.sym_upper_mul_add(d, &mut r);
+    qp.a.tr_mul_add(y, &mut r);
+    r
+}
+
+impl CondensedQp {
+    fn slot(&mut self, key: u64) -> usize {
+        if let Some(k) = self.cache.iter().position(|s| s.key == key) {
+            return k;
+        }
+        if self.cache.len() >= CACHE {
+            self.cache.remove(0);
+        }
+        self.cache.push(Slot {
+            key,
+            last: Vec::new(),
+            skip: 0,
+        });
+        self.cache.len() - 1
+    }
+
+    /// This method alone: `None` when the QP goes to the fallback.
+    pub fn solve_own(&mut self, qp: &QpData) -> Option<QpSolution> {
+        let kinds = Kind::of(qp);
+        let slot = self.slot(shape_key(qp, &kinds));
+        self.solve_in(qp, &kinds, slot)
+    }
+
+    fn solve_in(&mut self, qp: &QpData, kinds: &[Kind], slot: usize) -> Option<QpSolution> {
+        let (n, m) = (qp.n(), qp.m());
+        if let Some(status) = qp.invalid() {
+            return Some(QpSolution::failed(n, m, status));
+        }
+        if self.cache[slot].skip > 0 {
+            self.cache[slot].skip -= 1;
+            return None;
+        }
+        let sc = Scaling::ruiz(qp);
+        let scaled_qp = sc.apply(qp);
+        let s = scaled_qp.data();
+        let at = s.a.transpose();
+        let red = reduce::reduce(&s, kinds, &at).ok()?;
+        self.stats.factorizations += 1;
+        let (row_of, var_of) = red.places(n, m);
+        let prefer: Vec<_> = (self.cache[slot].last.iter())
+            .filter_map(|&(c, side)| red.dense_con(&row_of, &var_of, c).map(|d| (d, side)))
+            .collect();
+        if !prefer.is_empty() {
+            self.stats.hot_starts += 1;
+        }
+        let bn = (s.lb.iter().chain(s.ub).chain(s.l).chain(s.u))
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let tol_p = self.tol * (1.0 + bn);
+        // a QP whose working set changes by more than a few times the
+        // variables costs less in the interior-point method
+        let limit = 3 * red.k() + 50;
+        let ans = goldfarb::solve(&red.dense(), &prefer, tol_p, limit);
+        self.stats.schur_updates += ans.changes;
+        match ans.end {
+            End::Solved => {}
+            End::Infeasible => return Some(QpSolution::failed(n, m, QpStatus::Infeasible)),
+            End::Indefinite => return None,
+            End::Iterations => {
+                self.cache[slot].skip = BACKOFF;
+                return None;
+            }
+        }
+        let d = red.point(&ans.w);
+        let (mut y, mut z) = (vec![0.0; m], vec![0.0; n]);
+        for &(dc, side, u) in &ans.active {
+            match red.qp_con(dc) {
+                Con::Row(i) => y[i] = side as f64 * u,
+                Con::Var(j) => z[j] = side as f64 * u,
+            }
+        }
+        let ye = red.equality_multipliers(&residual(&s, &d, &y, &z));
+        for (&i, v) in red.eq_rows.iter().zip(ye) {
+            y[i] = v;
+        }
+        let r = residual(&s, &d, &y, &z);
+        for &j in &red.fixed {
+            z[j] -= r[j];
+        }
+        // the elimination's roundoff shows in the stationarity of the
+        // basic columns and in the equality rows
+        let r = residual(&s, &d, &y, &z);
+        let scale = 1.0 + norm_inf(s.q).max(norm_inf(&y)).max(norm_inf(&z));
+        if norm_inf(&r) > 1e-7 * scale || s.violation(&d) > 1e3 * tol_p {
+            return None;
+        }
+        self.cache[slot].last = (ans.active.iter())
+            .map(|&(dc, side, _)| (red.qp_con(dc), side))
+            .collect();
+        let mut sol = QpSolution {
+            status: QpStatus::Solved,
+            d,
+            y,
+            z,
+            iterations: ans.changes,
+        };
+        sc.unscale(&mut sol);
+        Some(sol)
+    }
+}
+
+impl QpSolver for CondensedQp {
+    fn name(&self) -> &'static str {
+        "condensed"
+    }
+
+    fn stats(&self) -> QpStats {
+        let ipm = self.fallback.stats();
+        // the handed-on solves are counted once, as this method's
+        QpStats { solves: 0, ..ipm } + self.stats
+    }
+
+    fn solve(&mut self, qp: &QpData) -> QpSolution {
+        self.stats.solves += 1;
+        let kinds = Kind::of(qp);
+        let slot = self.slot(shape_key(qp, &kinds));
+        if let Some(sol) = self.solve_in(qp, &kinds, slot) {
+            return sol;
+        }
+        self.stats.fallbacks += 1;
+        let sol = self.fallback.solve(qp);
+        if sol.status.usable() {
+            self.cache[slot].last = working_of(qp, &kinds, &sol);
+        }
+        sol
+    }
+}

@@ -1,0 +1,329 @@
+//! The QP's equality rows eliminated: `d = d0 + T w` over the free
+//! variables `w` that a pivoted LU of the equality rows leaves, and the
+//! dense QP in `w` that the dual method solves.
+//!
+//! With `E` the equality rows over the variables that are not fixed, the
+//! LU of `E'` with row pivoting, `P E' = [L1; L2] U`, picks a basis `B` of
+//! `E`'s columns. The other variables `N` stay as they are (their bounds
+//! stay bounds) and the basic ones follow, `d_B = d0_B - L1^-T L2' d_N`,
+//! so their bounds become the dense QP's rows.
+
+use super::goldfarb::{Con as DCon, DenseQp};
+use crate::qp::kkt::Kind;
+use crate::qp::QpData;
+use crate::sparse::Csc;
+use faer::linalg::triangular_solve as tri;
+use faer::{Mat, Par};
+
+/// Why a QP was not condensed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Skip {
+    /// The dense work would cost more than the sparse methods.
+    TooLarge,
+    /// The equality rows are (numerically) dependent.
+    Dependent,
+}
+
+/// The elimination of one QP and its dense QP.
+pub(super) struct Reduced {
+    /// The fixed variables (`lb = ub`), the basic ones and those in `w`.
+    pub(super) fixed: Vec<usize>,
+    pub(super) basic: Vec<usize>,
+    pub(super) nonbasic: Vec<usize>,
+    pub(super) eq_rows: Vec<usize>,
+    pub(super) ineq_rows: Vec<usize>,
+    /// `L` (with `U` above its unit diagonal) of `P E'`, `nfree x me`.
+    lu: Mat<f64>,
+    /// `T`, row-major `n x k`.
+    t: Vec<f64>,
+    pub(super) d0: Vec<f64>,
+    pub(super) h: Vec<f64>,
+    pub(super) g: Vec<f64>,
+    pub(super) c: Vec<f64>,
+    pub(super) cl: Vec<f64>,
+    pub(super) cu: Vec<f64>,
+    pub(super) wl: Vec<f64>,
+    pub(super) wu: Vec<f64>,
+}
+
+/// Dense work (flops) above which a QP is left to the sparse methods.
+const MAX_WORK: f64 = 4e8;
+
+impl Reduced {
+    pub(super) fn k(&self) -> usize {
+        self.nonbasic.len()
+    }
+
+    pub(super) fn dense(&self) -> DenseQp<'_> {
+        DenseQp {
+            k: self.k(),
+            h: &self.h,
+            g: &self.g,
+            c: &self.c,
+            cl: &self.cl,
+            cu: &self.cu,
+            wl: &self.wl,
+            wu: &self.wu,
+        }
+    }
+
+    /// The dense QP's constraint for the QP's `con` (a row of `A` or a
+    /// variable's bound), if it has one.
+    pub(super) fn dense_con(
+        &self,
+        row_of: &[Option<usize>],
+        var_of: &[Place],
+        con: super::Con,
+    ) -> Option<DCon> {
+        match con {
+            super::Con::Row(i) => row_of[i].map(DCon::Row),
+            super::Con::Var(j) => match var_of[j] {
+                Place::Basic(b) => Some(DCon::Row(self.ineq_rows.len() + b)),
+                Place::Free(c) => Some(DCon::Var(c)),
+                Place::Fixed => None,
+            },
+        }
+    }
+
+    /// The QP's constraint of a dense one.
+    pub(super) fn qp_con(&self, con: DCon) -> super::Con {
+        match con {
+            DCon::Row(i) if i < self.ineq_rows.len() => super::Con::Row(self.ineq_rows[i]),
+            DCon::Row(i) => super::Con::Var(self.basic[i - self.ineq_rows.len()]),
+            DCon::Var(c) => super::Con::Var(self.nonbasic[c]),
+        }
+    }
+
+    /// The maps from the QP's rows and variables to the dense QP's.
+    pub(super) fn places(&self, n: usize, m: usize) -> (Vec<Option<usize>>, Vec<Place>) {
+        let mut row_of = vec![None; m];
+        for (p, &i) in self.ineq_rows.iter().enumerate() {
+            row_of[i] = Some(p);
+        }
+        let mut var_of = vec![Place::Fixed; n];
+        for (b, &j) in self.basic.iter().enumerate() {
+            var_of[j] = Place::Basic(b);
+        }
+        for (c, &j) in self.nonbasic.iter().enumerate() {
+            var_of[j] = Place::Free(c);
+        }
+        (row_of, var_of)
+    }
+
+    /// `d = d0 + T w`.
+    pub(super) fn point(&self, w: &[f64]) -> Vec<f64> {
+        let k = self.k();
+        let mut d = self.d0.clone();
+        for (dj, row) in d.iter_mut().zip(self.t.chunks_exact(k.max(1))) {
+            *dj += row.iter().zip(w).map(|(a, b)| a * b).sum::<f64>();
+        }
+        d
+    }
+
+    /// The equality rows' multipliers that make the basic variables'
+    /// columns of `r = P d + q + A'y + z` vanish: `E_B' y_E = -r_B`.
+    pub(super) fn equality_multipliers(&self, r: &[f64]) -> Vec<f64> {
+        let me = self.eq_rows.len();
+        let mut x = Mat::<f64>::from_fn(me, 1, |i, _| -r[self.basic[i]]);
+        let l1 = self.lu.as_ref().subrows(0, me);
+        tri::solve_unit_lower_triangular_in_place(l1, x.as_mut(), Par::Seq);
+        tri::solve_upper_triangular_in_place(l1, x.as_mut(), Par::Seq);
+        (0..me).map(|i| x[(i, 0)]).collect()
+    }
+}
+
+/// Where a variable of the QP went.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Place {
+    Fixed,
+    Basic(usize),
+    Free(usize),
+}
+
+/// Eliminates `qp`'s equality rows (kinds as given) and builds the dense
+/// QP; `at` is `A'`.
+pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, Skip> {
+    let (n, m) = (qp.n(), qp.m());
+    let fixed: Vec<usize> = (0..n).filter(|&j| qp.lb[j] == qp.ub[j]).collect();
+    let mut free_pos = vec![usize::MAX; n];
+    let free: Vec<usize> = (0..n).filter(|&j| qp.lb[j] != qp.ub[j]).collect();
+    for (p, &j) in free.iter().enumerate() {
+        free_pos[j] = p;
+    }
+    let eq_rows: Vec<usize> = (0..m).filter(|&i| kinds[i] == Kind::Eq).collect();
+    let ineq_rows: Vec<usize> = (0..m).filter(|&i| kinds[i] == Kind::Ineq).collect();
+    let (nf, me) = (free.len(), eq_rows.len());
+    if me > nf {
+        return Err(Skip::Dependent);
+    }
+    let k = nf - me;
+    let work = nf as f64 * (me as f64).powi(2)
+        + 2.0 * n as f64 * (k as f64).powi(2)
+        + (ineq_rows.len() + me) as f64 * (k as f64).powi(2);
+    if work > MAX_WORK {
+        return Err(Skip::TooLarge);
+    }
+    let mut eq_pos = vec![usize::MAX; m];
+    for (r, &i) in eq_rows.iter().enumerate() {
+        eq_pos[i] = r;
+    }
+    // E' over the free variables, and the right-hand side with the fixed
+    // variables moved over
+    let mut lu = Mat::<f64>::zeros(nf, me);
+    let mut e: Vec<f64> = eq_rows.iter().map(|&i| qp.l[i]).collect();
+    for j in 0..n {
+        for p in qp.a.colptr[j]..qp.a.colptr[j + 1] {
+            let (i, v) = (qp.a.rowval[p], qp.a.nzval[p]);
+            if eq_pos[i] == usize::MAX {
+                continue;
+            }
+            if free_pos[j] == usize::MAX {
+                e[eq_pos[i]] -= v * qp.lb[j];
+            } else {
+                lu[(free_pos[j], eq_pos[i])] += v;
+            }
+        }
+    }
+    let biggest = (0..me)
+        .flat_map(|c| (0..nf).map(move |r| (r, c)))
+        .fold(0.0f64, |a, (r, c)| a.max(lu[(r, c)].abs()));
+    let mut perm = vec![0usize; nf];
+    let mut perm_inv = vec![0usize; nf];
+    {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::lu::partial_pivoting::factor;
+        let req = factor::lu_in_place_scratch::<usize, f64>(nf, me, Par::Seq, Default::default());
+        let mut mem = MemBuffer::new(req);
+        let stack = MemStack::new(&mut mem);
+        factor::lu_in_place(
+            lu.as_mut(),
+            &mut perm,
+            &mut perm_inv,
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+    }
+    let smallest = (0..me)
+        .map(|i| lu[(i, i)].abs())
+        .fold(f64::INFINITY, f64::min);
+    if me > 0 && (smallest.is_nan() || smallest <= 1e-10 * biggest) {
+        return Err(Skip::Dependent);
+    }
+    let basic: Vec<usize> = perm[..me].iter().map(|&p| free[p]).collect();
+    let nonbasic: Vec<usize> = perm[me..].iter().map(|&p| free[p]).collect();
+    // Z_B = -L1^-T L2'
+    let l1 = lu.as_ref().subrows(0, me);
+    let mut zb = Mat::<f64>::from_fn(me, k, |r, c| -lu[(me + c, r)]);
+    tri::solve_unit_upper_triangular_in_place(l1.transpose(), zb.as_mut(), Par::Seq);
+    // d0_B = E_B^-1 e with E_B = U' L1'
+    let mut y = Mat::<f64>::from_fn(me, 1, |i, _| e[i]);
+    tri::solve_lower_triangular_in_place(l1.transpose(), y.as_mut(), Par::Seq);
+    tri::solve_unit_upper_triangular_in_place(l1.transpose(), y.as_mut(), Par::Seq);
+    let mut d0 = vec![0.0; n];
+    for &j in &fixed {
+        d0[j] = qp.lb[j];
+    }
+    for (b, &j) in basic.iter().enumerate() {
+        d0[j] = y[(b, 0)];
+    }
+    let mut t = vec![0.0; n * k];
+    for (b, &j) in basic.iter().enumerate() {
+        for c in 0..k {
+            t[j * k + c] = zb[(b, c)];
+        }
+    }
+    for (c, &j) in nonbasic.iter().enumerate() {
+        t[j * k + c] = 1.0;
+    }
+    let (h, g) = reduced_objective(qp, &t, &d0, k);
+    // the rows: the inequality rows of A, then the basic variables' bounds
+    let mc = ineq_rows.len() + me;
+    let mut c = vec![0.0; mc * k];
+    let mut cl = vec![0.0; mc];
+    let mut cu = vec![0.0; mc];
+    for (p, &i) in ineq_rows.iter().enumerate() {
+        let row = &mut c[p * k..(p + 1) * k];
+        let mut c0 = 0.0;
+        for q in at.colptr[i]..at.colptr[i + 1] {
+            let (j, v) = (at.rowval[q], at.nzval[q]);
+            c0 += v * d0[j];
+            row.iter_mut()
+                .zip(&t[j * k..(j + 1) * k])
+                .for_each(|(a, b)| *a += v * b);
+        }
+        cl[p] = qp.l[i] - c0;
+        cu[p] = qp.u[i] - c0;
+    }
+    for (b, &j) in basic.iter().enumerate() {
+        let p = ineq_rows.len() + b;
+        c[p * k..(p + 1) * k].copy_from_slice(&t[j * k..(j + 1) * k]);
+        cl[p] = qp.lb[j] - d0[j];
+        cu[p] = qp.ub[j] - d0[j];
+    }
+    let wl = nonbasic.iter().map(|&j| qp.lb[j]).collect();
+    let wu = nonbasic.iter().map(|&j| qp.ub[j]).collect();
+    Ok(Reduced {
+        fixed,
+        basic,
+        nonbasic,
+        eq_rows,
+        ineq_rows,
+        lu,
+        t,
+        d0,
+        h,
+        g,
+        c,
+        cl,
+        cu,
+        wl,
+        wu,
+    })
+}
+
+/// `T'PT` (column-major, symmetric) and `T'(P d0 + q)`.
+fn reduced_objective(qp: &QpData, t: &[f64], d0: &[f64], k: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = qp.n();
+    let p = qp.p;
+    // P T, row-major, from P's upper triangle
+    let mut pt = vec![0.0; n * k];
+    for col in 0..n {
+        for q in p.colptr[col]..p.colptr[col + 1] {
+            let (r, v) = (p.rowval[q], p.nzval[q]);
+            axpy_row(&mut pt, r, v, t, col, k);
+            if r != col {
+                axpy_row(&mut pt, col, v, t, r, k);
+            }
+        }
+    }
+    let tm = faer::MatRef::from_row_major_slice(t, n, k);
+    let ptm = faer::MatRef::from_row_major_slice(&pt, n, k);
+    let hm = tm.transpose() * ptm;
+    let mut h = vec![0.0; k * k];
+    for c in 0..k {
+        for r in 0..k {
+            h[c * k + r] = 0.5 * (hm[(r, c)] + hm[(c, r)]);
+        }
+    }
+    let mut pd = qp.q.to_vec();
+    p.sym_upper_mul_add(d0, &mut pd);
+    let mut g = vec![0.0; k];
+    for (j, &v) in pd.iter().enumerate() {
+        if v != 0.0 {
+            g.iter_mut()
+                .zip(&t[j * k..(j + 1) * k])
+                .for_each(|(a, b)| *a += v * b);
+        }
+    }
+    (h, g)
+}
+
+/// Row `dst` of `out` plus `v` times row `src` of `t` (both `k` wide).
+fn axpy_row(out: &mut [f64], dst: usize, v: f64, t: &[f64], src: usize, k: usize) {
+    let s = &t[src * k..(src + 1) * k];
+    out[dst * k..(dst + 1) * k]
+        .iter_mut()
+        .zip(s)
+        .for_each(|(a, b)| *a += v * b);
+}
