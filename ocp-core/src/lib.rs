@@ -1,6 +1,7 @@
 //! Continuous optimal control problems, their Gauss pseudospectral
 //! transcription and the sparse SQP that solves it.
 pub mod nlp;
+pub mod nullspace;
 pub mod observe;
 pub mod problem;
 pub mod qp;

@@ -345,6 +345,9 @@ fn solve_kkt(
     let small = dim <= PIVOTED_MAX_DIM;
     let dense = small && h.len() as f64 >= DENSE_SHARE * (dim * dim) as f64;
     if dense {
+        if let Some(x) = solve_nullspace(&h, jac, rows, eps, rhs) {
+            return Some(x);
+        }
         if let Some(x) = solve_dense(&h, dim, rhs) {
             return Some(x);
         }
@@ -365,6 +368,101 @@ fn solve_kkt(
     let sol = lu.solve(&b);
     let out: Vec<f64> = (0..dim).map(|i| sol[(i, 0)]).collect();
     out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// The dense KKT system `[H A'; A -eps I] [d; y] = [r1; r2]` (`h` its
+/// triplets) by the null
+/// space of its rows: `d = d0 + Z w` with `A d0 = r2`, `Z'HZ w = -Z'(H d0 -
+/// r1)` by Bunch-Kaufman, and `y` from the basic columns of `H d + A'y =
+/// r1` (`eps`, tiny, only enters the check). The dense work is an LU of
+/// `A'` and a factorization of `n - na` unknowns (few when many
+/// constraints are active) instead of one of `n + na`. None when the rows
+/// are dependent or the residual is above 1e-9 relative to the right-hand
+/// side.
+fn solve_nullspace(
+    h: &[Triplet<usize, usize, f64>],
+    jac: &Csc,
+    rows: &[usize],
+    eps: f64,
+    rhs: &[f64],
+) -> Option<Vec<f64>> {
+    use crate::nullspace::NullSpace;
+    let (n, na) = (jac.ncols, rows.len());
+    let mut slot = vec![usize::MAX; jac.nrows];
+    for (k, &i) in rows.iter().enumerate() {
+        slot[i] = k;
+    }
+    let mut at = faer::Mat::<f64>::zeros(n, na);
+    for col in 0..n {
+        for p in jac.colptr[col]..jac.colptr[col + 1] {
+            if slot[jac.rowval[p]] != usize::MAX {
+                at[(col, slot[jac.rowval[p]])] += jac.nzval[p];
+            }
+        }
+    }
+    let ns = NullSpace::new(at)?;
+    let k = n - na;
+    let zb = ns.basic_of_nonbasic();
+    // T = Z, row-major n x k, and d0 with its basic part solving A d0 = r2
+    let mut t = vec![0.0; n * k];
+    let mut d = vec![0.0; n];
+    for (b, (&j, v)) in ns.basic().iter().zip(ns.solve_basic(&rhs[n..])).enumerate() {
+        d[j] = v;
+        for c in 0..k {
+            t[j * k + c] = zb[(b, c)];
+        }
+    }
+    for (c, &j) in ns.nonbasic().iter().enumerate() {
+        t[j * k + c] = 1.0;
+    }
+    // `h` holds the whole KKT matrix; its leading block is H
+    let hh: Vec<_> = h.iter().filter(|tr| tr.row < n && tr.col < n).collect();
+    let h_mul = |x: &[f64]| {
+        let mut y = vec![0.0; n];
+        for tr in &hh {
+            y[tr.row] += tr.val * x[tr.col];
+        }
+        y
+    };
+    let mut ht = vec![0.0; n * k];
+    for tr in &hh {
+        let (dst, src) = (tr.row * k, tr.col * k);
+        for c in 0..k {
+            ht[dst + c] += tr.val * t[src + c];
+        }
+    }
+    let tm = faer::MatRef::from_row_major_slice(&t, n, k);
+    let htm = faer::MatRef::from_row_major_slice(&ht, n, k);
+    let hr = tm.transpose() * htm;
+    let hd0 = h_mul(&d);
+    let gr = faer::Mat::<f64>::from_fn(k, 1, |c, _| {
+        -(0..n)
+            .map(|j| t[j * k + c] * (hd0[j] - rhs[j]))
+            .sum::<f64>()
+    });
+    let w = hr.lblt(faer::Side::Lower).solve(&gr);
+    for (j, dj) in d.iter_mut().enumerate() {
+        *dj += (0..k).map(|c| t[j * k + c] * w[(c, 0)]).sum::<f64>();
+    }
+    let hd = h_mul(&d);
+    let rb: Vec<f64> = ns.basic().iter().map(|&j| rhs[j] - hd[j]).collect();
+    let y = ns.solve_basic_transposed(&rb);
+    // the residual of the whole system
+    let mut r1: Vec<f64> = (0..n).map(|j| hd[j] - rhs[j]).collect();
+    let mut r2: Vec<f64> = (0..na).map(|k| -eps * y[k] - rhs[n + k]).collect();
+    for col in 0..n {
+        for p in jac.colptr[col]..jac.colptr[col + 1] {
+            let s = slot[jac.rowval[p]];
+            if s != usize::MAX {
+                r1[col] += jac.nzval[p] * y[s];
+                r2[s] += jac.nzval[p] * d[col];
+            }
+        }
+    }
+    let rn = norm_inf(&r1).max(norm_inf(&r2));
+    let mut out = d;
+    out.extend(y);
+    (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs))).then_some(out)
 }
 
 /// The KKT system as a dense matrix: Bunch-Kaufman L B L' (faer's, with

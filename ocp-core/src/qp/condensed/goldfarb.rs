@@ -184,6 +184,88 @@ impl State<'_> {
         x
     }
 
+    /// Brings in the constraints of `set` at once, from the start (`J =
+    /// L^-T`, no working constraint): with `J'N = Q [R; 0]` for their
+    /// normals `N`, the minimizer on their equalities is `J Q (R^-T b;
+    /// -J2'g)` and their multipliers `R^-1 (y1 + J1'g)`. Those with a
+    /// negative multiplier leave and the rest is factored again, so the
+    /// state stays a pair Goldfarb and Idnani's iterations can go on from.
+    /// False, the state untouched, when the normals are dependent or the
+    /// set does not settle.
+    fn start_from(&mut self, set: &[(Con, i8)]) -> bool {
+        let k = self.k();
+        let mut set: Vec<(Con, i8)> = set.to_vec();
+        for _ in 0..5 {
+            let q = set.len();
+            if q == 0 || q > k {
+                return false;
+            }
+            let mut nm = faer::Mat::<f64>::zeros(k, q);
+            for (i, &(c, side)) in set.iter().enumerate() {
+                let sg = -(side as f64);
+                match c {
+                    Con::Row(r) => {
+                        let row = &self.qp.c[r * k..(r + 1) * k];
+                        row.iter()
+                            .enumerate()
+                            .for_each(|(p, v)| nm[(p, i)] = sg * v);
+                    }
+                    Con::Var(v) => nm[(v, i)] = sg,
+                }
+            }
+            let jm = faer::MatRef::from_column_major_slice(&self.j, k, k);
+            let m = jm.transpose() * &nm;
+            let qr = m.qr();
+            let r = qr.thin_R();
+            let big = (0..q).map(|i| r[(i, i)].abs()).fold(0.0f64, f64::max);
+            if (0..q).any(|i| r[(i, i)].is_nan() || r[(i, i)].abs() <= 1e-10 * big) {
+                return false;
+            }
+            let jq = jm * qr.compute_Q();
+            let jtg = jq.transpose() * faer::ColRef::from_slice(self.qp.g);
+            // y1 = R^-T b, by forward substitution
+            let mut y1 = vec![0.0; q];
+            for i in 0..q {
+                let (c, side) = set[i];
+                let b = -(side as f64) * self.bound(c, side);
+                let s: f64 = (0..i).map(|p| r[(p, i)] * y1[p]).sum();
+                y1[i] = (b - s) / r[(i, i)];
+            }
+            // u = R^-1 (y1 + J1'g), by back substitution
+            let mut u = vec![0.0; q];
+            for i in (0..q).rev() {
+                let s: f64 = (i + 1..q).map(|p| r[(i, p)] * u[p]).sum();
+                u[i] = (y1[i] + jtg[i] - s) / r[(i, i)];
+            }
+            let umax = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let negative: Vec<bool> = u.iter().map(|&v| v < -1e-12 * (1.0 + umax)).collect();
+            if negative.iter().any(|&x| x) {
+                set = (set.iter().zip(&negative))
+                    .filter(|(_, &neg)| !neg)
+                    .map(|(&c, _)| c)
+                    .collect();
+                continue;
+            }
+            let y = faer::Col::<f64>::from_fn(k, |c| if c < q { y1[c] } else { -jtg[c] });
+            let w = &jq * &y;
+            self.w = (0..k).map(|r| w[r]).collect();
+            self.j = (0..k)
+                .flat_map(|c| (0..k).map(move |r| (r, c)))
+                .map(|(r, c)| jq[(r, c)])
+                .collect();
+            self.r = vec![0.0; k * k];
+            for c in 0..q {
+                for i in 0..=c {
+                    self.r[c * k + i] = r[(i, c)];
+                }
+            }
+            self.act = set;
+            self.u = u.into_iter().map(|v| v.max(0.0)).collect();
+            return true;
+        }
+        false
+    }
+
     /// The most violated constraint outside the working set, those of
     /// `prefer` first; the violation is measured per unit of the row's
     /// norm so that rows of every scale compete alike.
@@ -209,10 +291,12 @@ impl State<'_> {
                 }
             }
         };
-        for i in 0..qp.cl.len() {
+        let mc = qp.cl.len();
+        let cw =
+            faer::MatRef::from_row_major_slice(qp.c, mc, k) * faer::ColRef::from_slice(&self.w);
+        for i in 0..mc {
             if !in_set[i] {
-                let v = dot(&qp.c[i * k..(i + 1) * k], &self.w);
-                consider(Con::Row(i), v, qp.cl[i], qp.cu[i], norms[i]);
+                consider(Con::Row(i), cw[i], qp.cl[i], qp.cu[i], norms[i]);
             }
         }
         for j in 0..k {
@@ -379,6 +463,11 @@ pub(super) fn solve(qp: &DenseQp, prefer: &[(Con, i8)], tol: f64, limit: usize) 
         w,
     };
     let mut changes = 0;
+    let prefer = if st.start_from(prefer) {
+        &[][..]
+    } else {
+        prefer
+    };
     while let Some((p, side)) = st.pick(prefer, &norms, tol) {
         match st.satisfy(p, side, &mut changes, limit) {
             Ok(true) => {}

@@ -2,18 +2,17 @@
 //! variables `w` that a pivoted LU of the equality rows leaves, and the
 //! dense QP in `w` that the dual method solves.
 //!
-//! With `E` the equality rows over the variables that are not fixed, the
-//! LU of `E'` with row pivoting, `P E' = [L1; L2] U`, picks a basis `B` of
-//! `E`'s columns. The other variables `N` stay as they are (their bounds
-//! stay bounds) and the basic ones follow, `d_B = d0_B - L1^-T L2' d_N`,
-//! so their bounds become the dense QP's rows.
+//! With `E` the equality rows over the variables that are not fixed, a
+//! [`NullSpace`] of `E` picks a basis `B` of its columns. The other
+//! variables `N` stay as they are (their bounds stay bounds) and the basic
+//! ones follow them, so their bounds become the dense QP's rows.
 
 use super::goldfarb::{Con as DCon, DenseQp};
+use crate::nullspace::NullSpace;
 use crate::qp::kkt::Kind;
 use crate::qp::QpData;
 use crate::sparse::Csc;
-use faer::linalg::triangular_solve as tri;
-use faer::{Mat, Par};
+use faer::Mat;
 
 /// Why a QP was not condensed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,8 +31,8 @@ pub(super) struct Reduced {
     pub(super) nonbasic: Vec<usize>,
     pub(super) eq_rows: Vec<usize>,
     pub(super) ineq_rows: Vec<usize>,
-    /// `L` (with `U` above its unit diagonal) of `P E'`, `nfree x me`.
-    lu: Mat<f64>,
+    /// The basis of `E`'s columns.
+    ns: NullSpace,
     /// `T`, row-major `n x k`.
     t: Vec<f64>,
     pub(super) d0: Vec<f64>,
@@ -123,12 +122,8 @@ impl Reduced {
     /// The equality rows' multipliers that make the basic variables'
     /// columns of `r = P d + q + A'y + z` vanish: `E_B' y_E = -r_B`.
     pub(super) fn equality_multipliers(&self, r: &[f64]) -> Vec<f64> {
-        let me = self.eq_rows.len();
-        let mut x = Mat::<f64>::from_fn(me, 1, |i, _| -r[self.basic[i]]);
-        let l1 = self.lu.as_ref().subrows(0, me);
-        tri::solve_unit_lower_triangular_in_place(l1, x.as_mut(), Par::Seq);
-        tri::solve_upper_triangular_in_place(l1, x.as_mut(), Par::Seq);
-        (0..me).map(|i| x[(i, 0)]).collect()
+        let rb: Vec<f64> = self.basic.iter().map(|&j| -r[j]).collect();
+        self.ns.solve_basic_transposed(&rb)
     }
 }
 
@@ -169,7 +164,7 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
     }
     // E' over the free variables, and the right-hand side with the fixed
     // variables moved over
-    let mut lu = Mat::<f64>::zeros(nf, me);
+    let mut et = Mat::<f64>::zeros(nf, me);
     let mut e: Vec<f64> = eq_rows.iter().map(|&i| qp.l[i]).collect();
     for j in 0..n {
         for p in qp.a.colptr[j]..qp.a.colptr[j + 1] {
@@ -180,52 +175,21 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
             if free_pos[j] == usize::MAX {
                 e[eq_pos[i]] -= v * qp.lb[j];
             } else {
-                lu[(free_pos[j], eq_pos[i])] += v;
+                et[(free_pos[j], eq_pos[i])] += v;
             }
         }
     }
-    let biggest = (0..me)
-        .flat_map(|c| (0..nf).map(move |r| (r, c)))
-        .fold(0.0f64, |a, (r, c)| a.max(lu[(r, c)].abs()));
-    let mut perm = vec![0usize; nf];
-    let mut perm_inv = vec![0usize; nf];
-    {
-        use faer::dyn_stack::{MemBuffer, MemStack};
-        use faer::linalg::lu::partial_pivoting::factor;
-        let req = factor::lu_in_place_scratch::<usize, f64>(nf, me, Par::Seq, Default::default());
-        let mut mem = MemBuffer::new(req);
-        let stack = MemStack::new(&mut mem);
-        factor::lu_in_place(
-            lu.as_mut(),
-            &mut perm,
-            &mut perm_inv,
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-    }
-    let smallest = (0..me)
-        .map(|i| lu[(i, i)].abs())
-        .fold(f64::INFINITY, f64::min);
-    if me > 0 && (smallest.is_nan() || smallest <= 1e-10 * biggest) {
-        return Err(Skip::Dependent);
-    }
-    let basic: Vec<usize> = perm[..me].iter().map(|&p| free[p]).collect();
-    let nonbasic: Vec<usize> = perm[me..].iter().map(|&p| free[p]).collect();
-    // Z_B = -L1^-T L2'
-    let l1 = lu.as_ref().subrows(0, me);
-    let mut zb = Mat::<f64>::from_fn(me, k, |r, c| -lu[(me + c, r)]);
-    tri::solve_unit_upper_triangular_in_place(l1.transpose(), zb.as_mut(), Par::Seq);
-    // d0_B = E_B^-1 e with E_B = U' L1'
-    let mut y = Mat::<f64>::from_fn(me, 1, |i, _| e[i]);
-    tri::solve_lower_triangular_in_place(l1.transpose(), y.as_mut(), Par::Seq);
-    tri::solve_unit_upper_triangular_in_place(l1.transpose(), y.as_mut(), Par::Seq);
+    let ns = NullSpace::new(et).ok_or(Skip::Dependent)?;
+    let basic: Vec<usize> = ns.basic().iter().map(|&p| free[p]).collect();
+    let nonbasic: Vec<usize> = ns.nonbasic().iter().map(|&p| free[p]).collect();
+    let zb = ns.basic_of_nonbasic();
+    let y = ns.solve_basic(&e);
     let mut d0 = vec![0.0; n];
     for &j in &fixed {
         d0[j] = qp.lb[j];
     }
     for (b, &j) in basic.iter().enumerate() {
-        d0[j] = y[(b, 0)];
+        d0[j] = y[b];
     }
     let mut t = vec![0.0; n * k];
     for (b, &j) in basic.iter().enumerate() {
@@ -269,7 +233,7 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
         nonbasic,
         eq_rows,
         ineq_rows,
-        lu,
+        ns,
         t,
         d0,
         h,
