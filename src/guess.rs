@@ -2,8 +2,10 @@
 
 use crate::Error;
 pub use ocp_core::observe::PsoReport;
+use ocp_core::problem::WarmStart;
 use ocp_core::seed::pso::{pso_candidates, PsoSettings};
 use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
+use ocp_core::transcription::Trajectory;
 use ocp_core::OcpModel;
 use std::path::{Path, PathBuf};
 
@@ -143,8 +145,11 @@ pub(crate) fn make<'a>(
     })
 }
 
-/// A guess from a previous `solution.json`: its dense samples, linearly
-/// interpolated in normalized time, and its static variables.
+/// A guess from a previous `solution.json`: its own interpolating
+/// polynomials (its `trajectory`) when it was written for a model with
+/// these variables, so a solve on the same mesh starts at the answer's
+/// nodes exactly; else its dense samples by name, linearly interpolated
+/// in normalized time. Its static variables by name either way.
 fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'a>, Error> {
     let bad = |message: String| Error::GuessFile {
         path: path.into(),
@@ -200,6 +205,13 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
             statics[m] = x.clamp(v.lower, v.upper);
         }
     }
+    if let Some(traj) = own_trajectory(model, &j) {
+        return Ok(InitialGuess {
+            statics,
+            warm: warm_start(&j),
+            ..ocp_core::solve::trajectory_guess(traj)
+        });
+    }
     let (t0, tf) = (t[0], t[t.len() - 1]);
     let tt = t.clone();
     let at = move |col: &[f64], tau: f64| {
@@ -225,5 +237,47 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
     Ok(InitialGuess {
         statics,
         trajectory: Box::new(trajectory),
+        warm: None,
+    })
+}
+
+/// The file's `trajectory`, if it is one of this model's: the same counts
+/// of states, controls and statics, and each state and control, by name,
+/// in the place the model gives it (its first node value is the one the
+/// file lists under that name).
+fn own_trajectory(model: &dyn OcpModel, j: &serde_json::Value) -> Option<Trajectory> {
+    let info = model.info();
+    let d = info.dims();
+    let mut traj: Trajectory = serde_json::from_value(j.get("trajectory")?.clone()).ok()?;
+    traj.validate(d.nx, d.nu, d.ns).ok()?;
+    let first = |section: &str, name: &str| j["nodes"][section][name][0].as_f64();
+    let iv = &traj.intervals[0];
+    let states_match = (info.states.iter().enumerate())
+        .all(|(c, v)| first("states", &v.name) == Some(iv.states[0][c]));
+    let controls_match = (info.controls.iter().enumerate())
+        .all(|(c, v)| first("controls", &v.name) == Some(iv.controls[0][c]));
+    if !(states_match && controls_match) {
+        return None;
+    }
+    traj.prepare();
+    Some(traj)
+}
+
+/// The file's NLP multipliers and the mesh they belong to, if it has both.
+fn warm_start(j: &serde_json::Value) -> Option<WarmStart> {
+    let multipliers: Vec<f64> = serde_json::from_value(j.get("multipliers")?.clone()).ok()?;
+    let intervals = (j.get("mesh")?.as_array()?.iter())
+        .map(|iv| {
+            Some((
+                iv["start"].as_f64()?,
+                iv["end"].as_f64()?,
+                iv["points"].as_u64()? as usize,
+            ))
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let finite = multipliers.iter().all(|v| v.is_finite());
+    (finite && !multipliers.is_empty()).then_some(WarmStart {
+        intervals,
+        multipliers,
     })
 }

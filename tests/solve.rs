@@ -102,6 +102,9 @@ fn out_dir_files_exist_parse_and_restart_a_solve() {
         dir.join("solution.json").to_str().unwrap(),
     ]);
     assert!((j["statics"]["tf"].as_f64().unwrap() - 1.801_603_122_5).abs() < 1e-6 * 1.8016);
+    // on the same mesh it starts at the answer's nodes and multipliers, so
+    // the first iterate already meets the tolerances
+    assert_eq!(j["iterations"].as_u64(), Some(0), "{j}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

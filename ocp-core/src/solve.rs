@@ -48,6 +48,12 @@ pub struct OcpSolution {
     pub seconds: f64,
     /// Costate and Hamiltonian estimates from the multipliers.
     pub costates: Option<Costates>,
+    /// The NLP's multipliers in the model's units (not scaled), one per
+    /// row of the transcription on [`OcpSolution::mesh`]; empty when that
+    /// mesh has free breaks. A later solve on the same mesh starts from
+    /// them ([`InitialGuess::warm`]).
+    #[serde(default)]
+    pub multipliers: Vec<f64>,
     pub sqp: SqpResult,
 }
 
@@ -106,11 +112,28 @@ fn solve_warm<'m>(
     let lambda0 = previous
         .filter(|(g, s)| s.sqp.lambda.len() == g.layout.m && s.sqp.x.len() == g.layout.n)
         .map(|(g, s)| gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0))
+        .or_else(|| warm_multipliers(&gpm, guess))
         .filter(|l| l.iter().all(|v| v.is_finite()));
     qp.set_intervals(gpm.mesh.intervals.len());
     let r = sqp::solve_from(&gpm, &x0, lambda0.as_deref(), &options.sqp, qp, observer);
     let sol = solution_of(&gpm, r);
     Ok((gpm, sol))
+}
+
+/// The guess's multipliers, scaled for `gpm`, if they were solved on the
+/// mesh `gpm` transcribes (the same intervals and points) with no free
+/// breaks.
+fn warm_multipliers(gpm: &Gpm, guess: &InitialGuess) -> Option<Vec<f64>> {
+    let w = guess.warm.as_ref()?;
+    let mesh = &gpm.mesh;
+    let same = mesh.intervals.len() == w.intervals.len()
+        && (mesh.intervals.iter().zip(&w.intervals)).all(|(iv, &(start, end, points))| {
+            !iv.free_start
+                && (iv.start - start).abs() <= 1e-12
+                && (iv.end - end).abs() <= 1e-12
+                && iv.points == points
+        });
+    (same && w.multipliers.len() == gpm.layout.m).then(|| gpm.multipliers_scaled(&w.multipliers))
 }
 
 /// The solution in the problem's terms from an SQP result on `gpm`. On a
@@ -123,6 +146,7 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
         let mut sol = solution_of(&fixed, SqpResult { x, ..r });
         sol.mesh = mesh;
         sol.sqp.x = full;
+        sol.multipliers.clear();
         return sol;
     }
     let info = gpm.model().info();
@@ -160,6 +184,11 @@ pub fn solution_of(gpm: &Gpm, r: SqpResult) -> OcpSolution {
         max_violation_at: at,
         seconds: r.seconds,
         costates: (r.lambda.len() == l.m).then(|| gpm.costates(&r.x, &r.lambda)),
+        multipliers: if r.lambda.len() == l.m {
+            gpm.multipliers_unscaled(&r.lambda)
+        } else {
+            Vec::new()
+        },
         sqp: r,
     }
 }
@@ -240,6 +269,7 @@ pub fn trajectory_guess(traj: Trajectory) -> InitialGuess<'static> {
             let t = t0 + span * frac;
             (traj.state_at(t), traj.control_at(t))
         }),
+        warm: None,
     }
 }
 

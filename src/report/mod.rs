@@ -125,6 +125,7 @@ pub fn solution_json(model: &dyn OcpModel, sol: &OcpSolution, d: &Dense) -> Valu
         "nodes": {"t": node_t, "states": node_states, "t_controls": control_t, "controls": node_controls},
         "dense": {"t": d.t, "states": ds, "controls": dc},
         "costates": costates,
+        "multipliers": sol.multipliers,
         "phases": phases::stitched(model, sol, d).map(|s| phases::json(&s)),
         "trajectory": serde_json::to_value(&sol.trajectory).unwrap_or(Value::Null),
     })

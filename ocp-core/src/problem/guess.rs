@@ -7,10 +7,26 @@ use super::{OcpModel, TimeEnd};
 pub type TrajectoryFn<'a> = Box<dyn Fn(f64) -> (Vec<f64>, Vec<f64>) + Send + Sync + 'a>;
 
 /// An initial guess: static variables and the states and controls as
-/// functions of normalized time `tau01` in [0, 1].
+/// functions of normalized time `tau01` in [0, 1], and the multipliers of
+/// a previous solve when there are any.
 pub struct InitialGuess<'a> {
     pub statics: Vec<f64>,
     pub trajectory: TrajectoryFn<'a>,
+    /// Multipliers a solve on the same mesh starts from instead of its
+    /// least-squares estimate.
+    pub warm: Option<WarmStart>,
+}
+
+/// The multipliers of a previous solve, for re-solving a changed problem
+/// from its answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WarmStart {
+    /// The mesh they were solved on: each interval's start and end (as
+    /// fractions of the horizon) and its LG points.
+    pub intervals: Vec<(f64, f64, usize)>,
+    /// One per row of that mesh's transcription, in the model's units
+    /// ([`crate::solve::OcpSolution::multipliers`]).
+    pub multipliers: Vec<f64>,
 }
 
 impl InitialGuess<'_> {

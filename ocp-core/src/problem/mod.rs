@@ -19,7 +19,7 @@ mod model;
 mod pattern;
 mod pso_settings;
 
-pub use guess::{time_span, InitialGuess, TrajectoryFn};
+pub use guess::{time_span, InitialGuess, TrajectoryFn, WarmStart};
 pub use info::{
     ConstraintInfo, Dims, PhaseInfo, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
 };

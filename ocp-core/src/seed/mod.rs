@@ -79,5 +79,6 @@ fn guess_with_profile(model: &dyn OcpModel, profile: fn(f64) -> f64) -> InitialG
     InitialGuess {
         statics,
         trajectory: Box::new(trajectory),
+        warm: None,
     }
 }

@@ -612,6 +612,7 @@ impl<'a> Swarm<'a> {
         let guess = InitialGuess {
             statics,
             trajectory: Box::new(trajectory),
+            warm: None,
         };
         (guess, pts, length)
     }

@@ -16,6 +16,12 @@ use crate::nlp::{EvalError, HessianElement, Nlp};
 use crate::observe::{Event, SqpIterate};
 use crate::sparse::{norm_inf, Assembler};
 
+/// The proximal weight on the Hessian's diagonal at a cold start: it
+/// shrinks tenfold with each full step and grows when steps are cut.
+const COLD_MU: f64 = 10.0;
+/// The proximal weight at a start from a previous solve's multipliers.
+const WARM_MU: f64 = 1e-4;
+
 /// A stop of the solve: its result, boxed to keep `Result`s small.
 pub(super) type Stop = Box<SqpResult>;
 
@@ -169,6 +175,9 @@ impl<'a> Workspace<'a> {
         let hess = HessianAssembly::new(n, &elements);
         let hess_raw = HessianAssembly::new(n, &elements);
         let lambda0 = lambda0.filter(|l| l.len() == m && l.iter().all(|v| v.is_finite()));
+        // a start with a previous solve's multipliers is near an answer, where
+        // the proximal weight of a cold start would only shorten the steps
+        let mu = if lambda0.is_some() { WARM_MU } else { COLD_MU };
         let lambda = match lambda0 {
             Some(l) => l.to_vec(),
             None => least_squares_multipliers(&g, &jac.matrix, (&cl, &cu), 1e3),
@@ -205,7 +214,7 @@ impl<'a> Workspace<'a> {
             stall: (f64::INFINITY, 0),
             filter: vec![],
             restoring: false,
-            mu: 10.0,
+            mu,
             restore_from: 0.0,
             restore_feasible: false,
             theta0,

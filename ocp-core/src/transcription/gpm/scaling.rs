@@ -44,6 +44,15 @@ impl Gpm<'_> {
             .collect()
     }
 
+    /// The inverse of [`Gpm::multipliers_unscaled`].
+    pub fn multipliers_scaled(&self, lambda: &[f64]) -> Vec<f64> {
+        lambda
+            .iter()
+            .zip(&self.row_scale)
+            .map(|(l, s)| l * self.obj_scale / s)
+            .collect()
+    }
+
     /// Sets the path, boundary and integral row scales and the objective
     /// scale from gradient sizes at `x` (scaled): each row's largest
     /// gradient entry with respect to the scaled unknowns becomes about 1.
