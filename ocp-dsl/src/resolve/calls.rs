@@ -642,3 +642,15 @@ impl<'a> Resolver<'a> {
 
     // ------------------------------------------------------------ for loops
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn calls_check_the_function_and_its_arguments() {
+        assert!(codes_of("u * cos(x / 1 [m])", "").is_empty());
+        assert_eq!(codes_of("sin(u, u)", ""), vec!["E020"]);
+        assert_eq!(codes_of("frob(u)", ""), vec!["E001"]);
+    }
+}

@@ -500,3 +500,13 @@ impl<'a> Resolver<'a> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn a_name_is_declared_once() {
+        assert!(codes_of("u", "x = 2 * u;").contains(&"E002"));
+    }
+}

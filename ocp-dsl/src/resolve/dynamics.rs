@@ -274,3 +274,14 @@ impl<'a> Resolver<'a> {
         self.dyn_rhs[state] = Some(L { ex: rhs, unit });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn each_term_has_the_unit_of_its_derivative() {
+        assert!(codes_of("u - v / 1 [s]", "").is_empty());
+        assert!(codes_of("u + x", "").contains(&"E071"));
+    }
+}

@@ -210,3 +210,17 @@ impl<'a> Resolver<'a> {
 
     // ------------------------------------------------------------ driver
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn loops_sum_and_define_by_index() {
+        assert!(codes_of("sum(k in 1..3, u) / 3", "").is_empty());
+        assert!(codes_of("a[2] / 2", "for k in 1..2 { a[k] = k * u; }").is_empty());
+        assert_eq!(codes_of("sum(x in 1..3, u) / 3", ""), vec!["E004"]);
+        let twice = "for k in 1..2 { a[k] = k * u; } for k in 1..1 { a[k] = u; }";
+        assert!(codes_of("a[1]", twice).contains(&"E002"));
+    }
+}

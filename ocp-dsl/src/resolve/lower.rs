@@ -419,3 +419,18 @@ impl<'a> Resolver<'a> {
         Some(L { ex, unit })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn operators_check_their_units() {
+        assert!(codes_of("u", "").is_empty());
+        // branches of another unit, an exponent with a unit, a comparison
+        // outside a condition
+        assert!(codes_of("if(x > 0, u, v)", "").contains(&"E070"));
+        assert!(codes_of("u * 2^x", "").contains(&"E073"));
+        assert!(codes_of("u * (x > 1)", "").contains(&"E024"));
+    }
+}

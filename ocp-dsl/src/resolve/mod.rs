@@ -684,6 +684,23 @@ impl<'a> Resolver<'a> {
     }
 }
 
+/// Diagnostic codes of a small model with units (`x: m`, `v: m/s`, `u:
+/// m/s^2`, time in s) whose `der(v)` is `rhs` and whose `define` block is
+/// `define`, for the passes' unit tests.
+#[cfg(test)]
+pub(super) fn codes_of(rhs: &str, define: &str) -> Vec<&'static str> {
+    let text = format!(
+        "time t: s in [0, 10];\nstates {{ x: m in [-100, 100]; v: m/s; }}\n\
+         controls {{ u: m/s^2 in [-1, 1]; }}\ndefine {{ {define} }}\n\
+         dynamics {{ der(x) = v; der(v) = {rhs}; }}\ninitial {{ x = 0; v = 0; }}\n\
+         final {{ x = 1; v = 0; }}\nminimize integral(u^2);\n"
+    );
+    match crate::compile_str("pass.ocp", &text, &[]) {
+        Ok(_) => Vec::new(),
+        Err(e) => e.diagnostics().iter().map(|d| d.code).collect(),
+    }
+}
+
 fn default_static_guess(v: &VarData) -> f64 {
     if v.lo.is_finite() && v.hi.is_finite() {
         0.5 * (v.lo + v.hi)

@@ -628,3 +628,15 @@ impl<'a> Resolver<'a> {
         self.cell_of(t, row as usize - 1, c, span)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::codes_of;
+
+    #[test]
+    fn unknown_names_are_named() {
+        assert_eq!(codes_of("u + w", ""), vec!["E001"]);
+        // a definition is a name too, with its unit
+        assert!(codes_of("a", "a = 2 * u;").is_empty());
+    }
+}
