@@ -187,8 +187,8 @@ fn the_boat_goes_straight_through_its_waypoint() {
 /// The Delta III ascent of `models/delta_iii.ocp`: four phases, boosters and
 /// the first stage dropped by links, the orbit given by five elements. The
 /// reference is an independent solver's answer on the same data (YAPSS,
-/// 7529.712287 kg); too slow for the debug test run, so it runs with
-/// `--ignored` in a release build.
+/// 7529.712287 kg). It needs a release build, so it runs with
+/// `--ignored`.
 #[test]
 #[ignore = "slow: cargo test --release --test phases -- --ignored"]
 fn the_delta_iii_ascent_delivers_the_reference_mass() {

@@ -80,6 +80,25 @@ impl NullSpace {
         z
     }
 
+    /// `Z`, row-major `nf x k` with its rows in `A`'s column order: the
+    /// basic columns' rows from [`NullSpace::basic_of_nonbasic`], a unit
+    /// row for each non-basic column.
+    pub fn basis(&self) -> Vec<f64> {
+        let na = self.rows();
+        let k = self.order.len() - na;
+        let zb = self.basic_of_nonbasic();
+        let mut t = vec![0.0; self.order.len() * k];
+        for (b, &j) in self.basic().iter().enumerate() {
+            for c in 0..k {
+                t[j * k + c] = zb[(b, c)];
+            }
+        }
+        for (c, &j) in self.nonbasic().iter().enumerate() {
+            t[j * k + c] = 1.0;
+        }
+        t
+    }
+
     /// `x_B` with `A_B x_B = e`.
     pub fn solve_basic(&self, e: &[f64]) -> Vec<f64> {
         let na = self.rows();

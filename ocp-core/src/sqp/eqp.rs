@@ -402,18 +402,11 @@ fn solve_nullspace(
     }
     let ns = NullSpace::new(at)?;
     let k = n - na;
-    let zb = ns.basic_of_nonbasic();
     // T = Z, row-major n x k, and d0 with its basic part solving A d0 = r2
-    let mut t = vec![0.0; n * k];
+    let t = ns.basis();
     let mut d = vec![0.0; n];
-    for (b, (&j, v)) in ns.basic().iter().zip(ns.solve_basic(&rhs[n..])).enumerate() {
+    for (&j, v) in ns.basic().iter().zip(ns.solve_basic(&rhs[n..])) {
         d[j] = v;
-        for c in 0..k {
-            t[j * k + c] = zb[(b, c)];
-        }
-    }
-    for (c, &j) in ns.nonbasic().iter().enumerate() {
-        t[j * k + c] = 1.0;
     }
     // `h` holds the whole KKT matrix; its leading block is H
     let hh: Vec<_> = h.iter().filter(|tr| tr.row < n && tr.col < n).collect();

@@ -66,7 +66,7 @@ impl Sides {
 
     /// The working set of another method's solution: the constraints
     /// with a multiplier that are at their bound.
-    fn of_solution(qp: &QpData, kinds: &[Kind], sol: &QpSolution) -> Sides {
+    pub(in crate::qp) fn of_solution(qp: &QpData, kinds: &[Kind], sol: &QpSolution) -> Sides {
         let (n, m) = (qp.n(), qp.m());
         let mut ad = vec![0.0; m];
         qp.a.mul_add(&sol.d, &mut ad);
@@ -100,7 +100,7 @@ impl Sides {
         rows.count() + vars.count()
     }
 
-    fn iter(&self) -> impl Iterator<Item = (Con, i8)> + '_ {
+    pub(in crate::qp) fn iter(&self) -> impl Iterator<Item = (Con, i8)> + '_ {
         let rows = self.rows.iter().enumerate().map(|(i, &s)| (Con::Row(i), s));
         let vars = self.vars.iter().enumerate().map(|(j, &s)| (Con::Var(j), s));
         rows.chain(vars)
@@ -179,7 +179,7 @@ struct Slot {
 const BACKOFF: usize = 2;
 
 /// A fingerprint of `qp`'s shape.
-fn shape_key(qp: &QpData, kinds: &[Kind]) -> u64 {
+pub(super) fn shape_key(qp: &QpData, kinds: &[Kind]) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
     (qp.n(), qp.m()).hash(&mut h);

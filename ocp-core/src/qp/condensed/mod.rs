@@ -17,18 +17,12 @@
 mod goldfarb;
 mod reduce;
 
+use super::active_set::{shape_key, Con, Sides};
 use super::kkt::Kind;
 use super::scaling::Scaling;
 use super::{IpmQp, QpData, QpSolution, QpSolver, QpStats, QpStatus};
 use crate::sparse::norm_inf;
 use goldfarb::End;
-
-/// A constraint of the QP: a row of `A` or a variable's bounds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum Con {
-    Row(usize),
-    Var(usize),
-}
 
 /// One QP shape and the working set its last QP ended with.
 struct Slot {
@@ -75,43 +69,6 @@ impl std::fmt::Debug for CondensedQp {
             .field("stats", &self.stats)
             .finish()
     }
-}
-
-/// A fingerprint of `qp`'s shape.
-fn shape_key(qp: &QpData, kinds: &[Kind]) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    (qp.n(), qp.m()).hash(&mut h);
-    (&qp.a.colptr, &qp.a.rowval).hash(&mut h);
-    kinds.hash(&mut h);
-    (0..qp.n())
-        .filter(|&j| qp.lb[j] == qp.ub[j])
-        .for_each(|j| j.hash(&mut h));
-    h.finish()
-}
-
-/// The inequality constraints at a bound with a multiplier in `sol`.
-fn working_of(qp: &QpData, kinds: &[Kind], sol: &QpSolution) -> Vec<(Con, i8)> {
-    let mut ad = vec![0.0; qp.m()];
-    qp.a.mul_add(&sol.d, &mut ad);
-    let thr = 1e-8 * (1.0 + norm_inf(&sol.y).max(norm_inf(&sol.z)));
-    let side = |mult: f64, v: f64, lo: f64, hi: f64| {
-        let near = |b: f64| (v - b).abs() <= 1e-6 * (1.0 + b.abs());
-        if mult > thr && near(hi) {
-            1
-        } else if mult < -thr && near(lo) {
-            -1
-        } else {
-            0
-        }
-    };
-    let rows = (0..qp.m())
-        .filter(|&i| kinds[i] == Kind::Ineq)
-        .map(|i| (Con::Row(i), side(sol.y[i], ad[i], qp.l[i], qp.u[i])));
-    let vars = (0..qp.n())
-        .filter(|&j| qp.lb[j] != qp.ub[j])
-        .map(|j| (Con::Var(j), side(sol.z[j], sol.d[j], qp.lb[j], qp.ub[j])));
-    rows.chain(vars).filter(|&(_, s)| s != 0).collect()
 }
 
 /// `P d + q + A'y + z`.
@@ -197,13 +154,13 @@ impl CondensedQp {
         for (&i, v) in red.eq_rows.iter().zip(ye) {
             y[i] = v;
         }
-        let r = residual(&s, &d, &y, &z);
+        let mut r = residual(&s, &d, &y, &z);
         for &j in &red.fixed {
             z[j] -= r[j];
+            r[j] = 0.0;
         }
         // the elimination's roundoff shows in the stationarity of the
         // basic columns and in the equality rows
-        let r = residual(&s, &d, &y, &z);
         let scale = 1.0 + norm_inf(s.q).max(norm_inf(&y)).max(norm_inf(&z));
         if norm_inf(&r) > 1e-7 * scale || s.violation(&d) > 1e3 * tol_p {
             return None;
@@ -244,7 +201,9 @@ impl QpSolver for CondensedQp {
         self.stats.fallbacks += 1;
         let sol = self.fallback.solve(qp);
         if sol.status.usable() {
-            self.cache[slot].last = working_of(qp, &kinds, &sol);
+            // the constraints at a bound with a multiplier
+            let sides = Sides::of_solution(qp, &kinds, &sol);
+            self.cache[slot].last = sides.iter().filter(|&(_, s)| s == 1 || s == -1).collect();
         }
         sol
     }

@@ -182,7 +182,6 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
     let ns = NullSpace::new(et).ok_or(Skip::Dependent)?;
     let basic: Vec<usize> = ns.basic().iter().map(|&p| free[p]).collect();
     let nonbasic: Vec<usize> = ns.nonbasic().iter().map(|&p| free[p]).collect();
-    let zb = ns.basic_of_nonbasic();
     let y = ns.solve_basic(&e);
     let mut d0 = vec![0.0; n];
     for &j in &fixed {
@@ -191,14 +190,12 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
     for (b, &j) in basic.iter().enumerate() {
         d0[j] = y[b];
     }
+    // T: the null-space basis over the free variables, zero rows for the
+    // fixed ones
+    let z = ns.basis();
     let mut t = vec![0.0; n * k];
-    for (b, &j) in basic.iter().enumerate() {
-        for c in 0..k {
-            t[j * k + c] = zb[(b, c)];
-        }
-    }
-    for (c, &j) in nonbasic.iter().enumerate() {
-        t[j * k + c] = 1.0;
+    for (p, &j) in free.iter().enumerate() {
+        t[j * k..(j + 1) * k].copy_from_slice(&z[p * k..(p + 1) * k]);
     }
     let (h, g) = reduced_objective(qp, &t, &d0, k);
     // the rows: the inequality rows of A, then the basic variables' bounds
