@@ -78,16 +78,36 @@ fn check_family(
     jac(z, &mut j);
     let jd = jac_pattern.to_dense(&j);
     let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()));
+    // central differences at steps h and h/2, extrapolated (Richardson) to
+    // cancel the h^2 term: the exponential atmospheres (Goddard's) have
+    // fourth derivatives large enough for plain central differences at a
+    // step that rounding allows to miss by more than the tolerance
+    let central = |f: &dyn Fn(&[f64]) -> Vec<f64>, c: usize, h: f64| -> Vec<f64> {
+        let at = |h: f64| {
+            let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+            zp[c] += h;
+            zm[c] -= h;
+            let (fp, fm) = (f(&zp), f(&zm));
+            fp.iter()
+                .zip(&fm)
+                .map(|(a, b)| (a - b) / (2.0 * h))
+                .collect::<Vec<f64>>()
+        };
+        let (d1, d2) = (at(h), at(0.5 * h));
+        d1.iter()
+            .zip(&d2)
+            .map(|(a, b)| (4.0 * b - a) / 3.0)
+            .collect()
+    };
+    let values = |zz: &[f64]| {
+        let mut f = vec![0.0; n_out];
+        value(zz, &mut f);
+        f
+    };
     for c in 0..n {
-        let h = 1e-6 * (1.0 + z[c].abs());
-        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-        zp[c] += h;
-        zm[c] -= h;
-        let (mut fp, mut fm) = (vec![0.0; n_out], vec![0.0; n_out]);
-        value(&zp, &mut fp);
-        value(&zm, &mut fm);
+        let d = central(&values, c, 1e-6 * (1.0 + z[c].abs()));
         for r in 0..n_out {
-            let fd = (fp[r] - fm[r]) / (2.0 * h);
+            let fd = d[r];
             assert!(
                 close(jd[r][c], fd, 1e-6),
                 "{name}: d out[{r}] / d in[{c}] = {} but finite differences give {fd} at {z:?}",
@@ -110,13 +130,9 @@ fn check_family(
         g
     };
     for c in 0..n {
-        let h = 1e-5 * (1.0 + z[c].abs());
-        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-        zp[c] += h;
-        zm[c] -= h;
-        let (gp, gm) = (grad(&zp), grad(&zm));
+        let d = central(&grad, c, 1e-5 * (1.0 + z[c].abs()));
         for r in c..n {
-            let fd = (gp[r] - gm[r]) / (2.0 * h);
+            let fd = d[r];
             assert!(
                 close(hd[r][c], fd, 1e-6),
                 "{name}: Hessian[{r}][{c}] = {} but finite differences give {fd} at {z:?}",
