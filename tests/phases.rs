@@ -184,6 +184,30 @@ fn the_boat_goes_straight_through_its_waypoint() {
     assert_eq!(j["verification"]["verified"], true, "{j}");
 }
 
+/// A seed per phase: the boat of `models/boat_obstacles.ocp` past an island
+/// on each leg, planned by the swarm phase by phase. The fastest way is the
+/// shortest (tangent, arc, tangent on each leg; the model's header), so a
+/// verified answer is no shorter than it, and it is above it only by the
+/// back-off the refinement puts on the constraints at the nodes.
+#[test]
+fn the_boat_rounds_an_island_on_each_leg_from_a_seed_per_phase() {
+    let j = solve_json(&["models/boat_obstacles.ocp", "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    assert_eq!(j["guess"], "pso", "{j}");
+    assert_eq!(j["verification"]["verified"], true, "{j}");
+    let (t1, tf) = (
+        j["statics"]["t1"].as_f64().unwrap(),
+        j["statics"]["tf"].as_f64().unwrap(),
+    );
+    let (r1, rf) = (8.488647913490, 16.854290761886);
+    assert!(
+        tf >= rf - 1e-7,
+        "tf = {tf}: shorter than the shortest path {rf}"
+    );
+    assert!((tf - rf).abs() < 2e-6 * rf, "tf = {tf}, closed form {rf}");
+    assert!((t1 - r1).abs() < 2e-6 * r1, "t1 = {t1}, closed form {r1}");
+}
+
 /// The Delta III ascent of `models/delta_iii.ocp`: four phases, boosters and
 /// the first stage dropped by links, the orbit given by five elements. The
 /// reference is an independent solver's answer on the same data (YAPSS;

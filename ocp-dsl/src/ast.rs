@@ -309,6 +309,9 @@ pub struct Seed {
     pub kind: Ident,
     pub entries: Vec<SeedEntry>,
     pub span: Span,
+    /// The phase this block seeds, set when phases are lowered (`None`: the
+    /// whole problem).
+    pub phase: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -566,15 +566,27 @@ fn print_candidates(solution: &Solution) {
     if solution.candidates.is_empty() {
         return;
     }
+    // a problem in phases has no corridor classes (one plane per phase)
+    let classed = solution.candidates.iter().any(|c| !c.class.is_empty());
     println!(
-        "seeds     {} candidates solved side by side (winding: the answer's corridor); the answer is from candidate {}",
+        "seeds     {} candidates solved side by side{}; the answer is from candidate {}",
         solution.candidates.len(),
+        if classed {
+            " (winding: the answer's corridor)"
+        } else {
+            ""
+        },
         solution.chosen.map_or(0, |c| c + 1)
     );
     for (i, c) in solution.candidates.iter().enumerate() {
         let class: Vec<String> = c.class.iter().map(|k| format!("{k:+}")).collect();
+        let winding = if classed {
+            format!("  winding [{}]", class.join(" "))
+        } else {
+            String::new()
+        };
         println!(
-            "  {}{:<2} {:<22} {:<18} objective {:>14.8}  {:>3} iterations {:>7.3} s  {}  winding [{}]",
+            "  {}{:<2} {:<22} {:<18} objective {:>14.8}  {:>3} iterations {:>7.3} s  {}{}",
             if solution.chosen == Some(i) { '*' } else { ' ' },
             i + 1,
             c.seed,
@@ -587,7 +599,7 @@ fn print_candidates(solution: &Solution) {
                 Some(false) => "not verified",
                 None => "",
             },
-            class.join(" ")
+            winding
         );
     }
 }

@@ -209,6 +209,33 @@ pub struct SeedSpec {
     pub heading: Option<usize>,
     /// The swarm's settings (`speed`, `waypoints`, `particles`, ...).
     pub pso: PsoSettings,
+    /// In a problem written in phases, one leg per seeded phase, in phase
+    /// order (empty for one phase); `plane`, `heading` and `pso` are then
+    /// the first leg's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub legs: Vec<SeedLeg>,
+}
+
+/// One phase's part of the seed in a problem written in phases: the swarm
+/// plans the phase's path between its ends, which are fixed by the phase's
+/// own conditions or by its neighbours' (a waypoint that ends one phase
+/// starts the next).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeedLeg {
+    /// Index of the phase in [`ProblemInfo::phases`].
+    pub phase: usize,
+    /// The phase's copies of the position states.
+    pub plane: Vec<usize>,
+    /// The phase's copy of the heading state.
+    pub heading: Option<usize>,
+    /// The position at the phase's start.
+    pub start: Vec<f64>,
+    /// The position at the phase's end.
+    pub end: Vec<f64>,
+    /// The heading at the phase's start and end, where fixed.
+    pub heading_ends: (Option<f64>, Option<f64>),
+    /// The swarm's settings for this phase.
+    pub pso: PsoSettings,
 }
 
 impl ProblemInfo {

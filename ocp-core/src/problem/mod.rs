@@ -21,7 +21,8 @@ mod pso_settings;
 
 pub use guess::{time_span, InitialGuess, TrajectoryFn, WarmStart};
 pub use info::{
-    ConstraintInfo, Dims, PhaseInfo, ProblemInfo, SeedSpec, Sense, TimeEnd, TimeInfo, VariableInfo,
+    ConstraintInfo, Dims, PhaseInfo, ProblemInfo, SeedLeg, SeedSpec, Sense, TimeEnd, TimeInfo,
+    VariableInfo,
 };
 pub use model::{GuessValues, OcpModel};
 pub use pattern::SparsityPattern;

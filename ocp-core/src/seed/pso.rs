@@ -8,7 +8,7 @@ use super::corridor::{BlockMap, Class};
 use super::path::{PathSamples, PathSpline};
 use super::{default_guess, InitialGuess};
 use crate::observe::PsoReport;
-use crate::problem::{OcpModel, SeedSpec, TimeEnd};
+use crate::problem::{OcpModel, ProblemInfo, SeedLeg, SeedSpec, TimeEnd};
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -77,6 +77,10 @@ pub enum PsoError {
     /// No swarm found a path.
     #[error("PSO seed: the swarm produced no path")]
     NoPath,
+    /// Corridors are classed in one plane: a problem in phases has one
+    /// plane per phase.
+    #[error("PSO seed: corridor classes are not made for a problem in phases")]
+    Phases,
 }
 
 /// splitmix64: small, fast, deterministic.
@@ -123,6 +127,7 @@ struct FitScratch {
     path: PathSamples,
     zs: Vec<f64>,
     out: Vec<f64>,
+    statics: Vec<f64>,
 }
 
 /// Path samples evaluated together by the fitness before it checks its cutoff.
@@ -137,16 +142,80 @@ struct SwarmEnd {
     personal: Vec<(Vec<f64>, Fitness)>,
 }
 
+/// What one search plans: a path in `plane` from `start` to `end`, for
+/// the whole horizon or for one phase of a problem written in phases.
+struct Leg {
+    plane: Vec<usize>,
+    heading: Option<usize>,
+    start: Vec<f64>,
+    end: Vec<f64>,
+    /// The heading at the start and the end, where fixed.
+    heading_ends: (Option<f64>, Option<f64>),
+    /// The phase whose duration the path's length sets (`None`: the
+    /// problem's horizon).
+    phase: Option<usize>,
+}
+
+impl Leg {
+    /// The seed block of a problem in one phase.
+    fn whole(info: &ProblemInfo, spec: &SeedSpec) -> Result<Leg, PsoError> {
+        let (mut start, mut end) = (vec![], vec![]);
+        for &i in &spec.plane {
+            let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
+                return Err(PsoError::PlaneEndsFree {
+                    state: info.states[i].name.clone(),
+                });
+            };
+            start.push(a);
+            end.push(b);
+        }
+        let heading_ends = match spec.heading {
+            Some(h) => (info.initial_fixed[h], info.final_fixed[h]),
+            None => (None, None),
+        };
+        Ok(Leg {
+            plane: spec.plane.clone(),
+            heading: spec.heading,
+            start,
+            end,
+            heading_ends,
+            phase: None,
+        })
+    }
+
+    /// One phase's leg.
+    fn of_phase(leg: &SeedLeg) -> Leg {
+        Leg {
+            plane: leg.plane.clone(),
+            heading: leg.heading,
+            start: leg.start.clone(),
+            end: leg.end.clone(),
+            heading_ends: leg.heading_ends,
+            phase: Some(leg.phase),
+        }
+    }
+}
+
 /// What the swarms search over, set up once from the model and the seed
 /// block: the plane, its box, the fixed ends and the other variables'
 /// default guess at the fitness samples.
 struct Swarm<'a> {
     model: &'a dyn OcpModel,
     settings: PsoSettings,
-    /// The model's default guess, for the other states and controls.
+    /// The model's default guess, for the other states and controls, with
+    /// the static variables the earlier phases' paths set.
     base: InitialGuess<'a>,
+    /// The default guess's static variables, whose phase durations a phase
+    /// without a path keeps.
+    defaults_statics: Vec<f64>,
     plane: Vec<usize>,
     heading: Option<usize>,
+    heading_ends: (Option<f64>, Option<f64>),
+    phase: Option<usize>,
+    /// Per path constraint, whether the fitness counts it: in a phase, the
+    /// constraints that depend on the phase's plane or heading (the other
+    /// phases' sit at their default guess, the same for every particle).
+    counted: Vec<bool>,
     start: Vec<f64>,
     end: Vec<f64>,
     lo: Vec<f64>,
@@ -170,44 +239,66 @@ impl<'a> Swarm<'a> {
     fn try_new(model: &'a dyn OcpModel, settings: &PsoSettings) -> Result<Self, PsoError> {
         let info = model.info();
         let spec = info.seed.as_ref().ok_or(PsoError::NoSeedBlock)?;
-        let plane = spec.plane.clone();
-        let dim = plane.len();
+        let leg = Leg::whole(info, spec)?;
+        let base = default_guess(model);
+        Self::for_leg(model, settings, leg, base)
+    }
+
+    /// The swarms of `leg`, the other variables at `base`.
+    fn for_leg(
+        model: &'a dyn OcpModel,
+        settings: &PsoSettings,
+        leg: Leg,
+        base: InitialGuess<'a>,
+    ) -> Result<Self, PsoError> {
+        let info = model.info();
+        let dim = leg.plane.len();
         if !(2..=3).contains(&dim) {
             return Err(PsoError::PlaneDimension { found: dim });
         }
-        let (mut start, mut end, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
-        for &i in &plane {
+        let (mut lo, mut hi) = (vec![], vec![]);
+        for &i in &leg.plane {
             let v = &info.states[i];
-            let (Some(a), Some(b)) = (info.initial_fixed[i], info.final_fixed[i]) else {
-                return Err(PsoError::PlaneEndsFree {
-                    state: v.name.clone(),
-                });
-            };
             if !(v.lower.is_finite() && v.upper.is_finite()) {
                 return Err(PsoError::PlaneUnbounded {
                     state: v.name.clone(),
                 });
             }
-            start.push(a);
-            end.push(b);
             lo.push(v.lower);
             hi.push(v.upper);
         }
-        let free_time = matches!(info.time.end, TimeEnd::Static(_))
-            || matches!(info.time.start, TimeEnd::Static(_));
+        let free_time = match leg.phase.and_then(|k| info.phases.get(k)) {
+            Some(p) => matches!(p.end, TimeEnd::Static(_)) || matches!(p.start, TimeEnd::Static(_)),
+            None => {
+                matches!(info.time.end, TimeEnd::Static(_))
+                    || matches!(info.time.start, TimeEnd::Static(_))
+            }
+        };
         if free_time && settings.speed.is_none() {
             return Err(PsoError::NoSpeed);
         }
-        let heading = spec.heading;
         // a heading fixed at both ends (2-D plane) sets the path's end directions
-        let end_dirs = match heading {
-            Some(h) if dim == 2 => match (info.initial_fixed[h], info.final_fixed[h]) {
-                (Some(a), Some(b)) => Some((vec![a.cos(), a.sin()], vec![b.cos(), b.sin()])),
-                _ => None,
-            },
+        let end_dirs = match (leg.heading, leg.heading_ends) {
+            (Some(_), (Some(a), Some(b))) if dim == 2 => {
+                Some((vec![a.cos(), a.sin()], vec![b.cos(), b.sin()]))
+            }
             _ => None,
         };
-        let base = default_guess(model);
+        let counted = match leg.phase {
+            None => vec![true; info.path.len()],
+            Some(_) => {
+                let nx = info.states.len();
+                let mut c = vec![false; info.path.len()];
+                for &(r, col) in &model.point_jacobian_pattern().entries {
+                    let on_leg = leg.plane.contains(&col) || leg.heading == Some(col);
+                    if on_leg && (nx..nx + c.len()).contains(&r) {
+                        c[r - nx] = true;
+                    }
+                }
+                c
+            }
+        };
+        let defaults_statics = default_guess(model).statics;
         let (t0, tf0) = base.times(model);
         let range: Vec<f64> = (0..dim).map(|k| hi[k] - lo[k]).collect();
         let scale = range.iter().cloned().fold(0.0, f64::max).max(1e-9);
@@ -220,10 +311,14 @@ impl<'a> Swarm<'a> {
             model,
             settings: settings.clone(),
             base,
-            plane,
-            heading,
-            start,
-            end,
+            defaults_statics,
+            plane: leg.plane,
+            heading: leg.heading,
+            heading_ends: leg.heading_ends,
+            phase: leg.phase,
+            counted,
+            start: leg.start,
+            end: leg.end,
             lo,
             hi,
             range,
@@ -235,6 +330,18 @@ impl<'a> Swarm<'a> {
             t0,
             tf0,
         })
+    }
+
+    /// The static variables a path of this length gives the fitness: in a
+    /// phase, its duration length / speed; on the whole horizon the default
+    /// guess's (the samples' times carry the horizon).
+    fn statics_for(&self, length: f64, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(&self.base.statics);
+        if let Some(k) = self.phase {
+            let duration = self.settings.speed.map(|v| length / v);
+            chain_phase(self.model.info(), k, out, &self.defaults_statics, duration);
+        }
     }
 
     fn dim(&self) -> usize {
@@ -337,7 +444,12 @@ impl<'a> Swarm<'a> {
         let d = info.dims();
         let (dim, samples, np) = (self.dim(), self.samples, d.n_path);
         let (_, spline) = self.spline_of(p);
-        let FitScratch { path, zs, out } = scratch;
+        let FitScratch {
+            path,
+            zs,
+            out,
+            statics,
+        } = scratch;
         spline.sample_into(samples, path);
         let len = &path.len;
         let length = *len.last().unwrap();
@@ -351,6 +463,7 @@ impl<'a> Swarm<'a> {
         // speed along the path over the horizon the seed sets (a moving
         // obstacle is met where it is then)
         let (ta, tb) = self.horizon(length);
+        self.statics_for(length, statics);
         let ni = d.point_inputs();
         let nsmp = len.len();
         zs.resize(ni * nsmp, 0.0);
@@ -372,7 +485,7 @@ impl<'a> Swarm<'a> {
                 z[h] = tan[1].atan2(tan[0]);
             }
             z[d.nx..d.nx + d.nu].copy_from_slice(u);
-            z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(&self.base.statics);
+            z[d.nx + d.nu..d.nx + d.nu + d.ns].copy_from_slice(statics);
             let frac = if length > 0.0 {
                 len[k] / length
             } else {
@@ -392,7 +505,7 @@ impl<'a> Swarm<'a> {
             let out = &mut out[..np * npts];
             model.path_batch(zc, out);
             for k in 0..npts {
-                for p in 0..np {
+                for p in (0..np).filter(|&p| self.counted[p]) {
                     let g = out[k * np + p];
                     let c = &info.path[p];
                     let v = if g.is_finite() {
@@ -561,11 +674,8 @@ impl<'a> Swarm<'a> {
     /// With `along` false the heading is left at its default guess.
     fn guess(&self, best: &[f64], along: bool) -> (InitialGuess<'a>, Vec<Vec<f64>>, f64) {
         let info = self.model.info();
-        let (pts, spline) = self.spline_of(best);
-        let mut path = PathSamples::default();
-        spline.sample_into(512, &mut path);
-        let len = path.len;
-        let length = *len.last().unwrap();
+        let (path, pts) = self.path_guess(best, along);
+        let length = path.length;
         let mut statics = self.base.statics.clone();
         let (ta, tb) = self.horizon(length);
         match (self.settings.speed, info.time.start, info.time.end) {
@@ -573,6 +683,29 @@ impl<'a> Swarm<'a> {
             (Some(_), TimeEnd::Static(m), TimeEnd::Fixed(_)) => statics[m] = ta,
             _ => {}
         }
+        let base = default_guess(self.model);
+        let states_info = info.states.clone();
+        let trajectory = move |tau: f64| {
+            let (mut x, u) = (base.trajectory)(tau);
+            path.apply(tau, &mut x, &states_info);
+            (x, u)
+        };
+        let guess = InitialGuess {
+            statics,
+            trajectory: Box::new(trajectory),
+            warm: None,
+        };
+        (guess, pts, length)
+    }
+
+    /// The path through the waypoints `best` as a guess of the plane's
+    /// states (and of the heading, with `along`), and its points.
+    fn path_guess(&self, best: &[f64], along: bool) -> (PathGuess, Vec<Vec<f64>>) {
+        let (pts, spline) = self.spline_of(best);
+        let mut path = PathSamples::default();
+        spline.sample_into(512, &mut path);
+        let len = path.len;
+        let length = *len.last().unwrap();
         // arc length -> spline parameter, tabulated for the guess
         let table: Vec<(f64, f64)> = {
             let n = 512;
@@ -586,8 +719,8 @@ impl<'a> Swarm<'a> {
         // heading and follows the path, one value per table entry.
         let heading = self.heading.filter(|_| along);
         let unwrapped: Vec<f64> = match heading {
-            Some(h) => {
-                let mut prev = info.initial_fixed[h];
+            Some(_) => {
+                let mut prev = self.heading_ends.0;
                 table
                     .iter()
                     .map(|&(_, par)| {
@@ -600,38 +733,85 @@ impl<'a> Swarm<'a> {
             }
             None => Vec::new(),
         };
-        let states_info = info.states.clone();
-        let (plane, base) = (self.plane.clone(), default_guess(self.model));
-        let trajectory = move |tau: f64| {
-            let (mut x, u) = (base.trajectory)(tau);
-            let target = tau.clamp(0.0, 1.0) * length;
-            let k = table
-                .partition_point(|&(l, _)| l < target)
-                .clamp(1, table.len() - 1);
-            let (l0, u0) = table[k - 1];
-            let (l1, u1) = table[k];
-            let par = if l1 > l0 {
-                u0 + (target - l0) / (l1 - l0) * (u1 - u0)
-            } else {
-                u1
-            };
-            let (p, tan) = spline.eval(par);
-            for (c, &i) in plane.iter().enumerate() {
-                x[i] = p[c].clamp(states_info[i].lower, states_info[i].upper);
-            }
-            if let Some(h) = heading {
-                // the branch of the table's value next to this point
-                let v = nearest_branch(tan[1].atan2(tan[0]), unwrapped.get(k).copied());
-                x[h] = v.clamp(states_info[h].lower, states_info[h].upper);
-            }
-            (x, u)
+        let guess = PathGuess {
+            spline,
+            table,
+            unwrapped,
+            length,
+            plane: self.plane.clone(),
+            heading,
         };
-        let guess = InitialGuess {
-            statics,
-            trajectory: Box::new(trajectory),
-            warm: None,
+        (guess, pts)
+    }
+}
+
+/// A path as the guess of the states along it: uniform speed in arc
+/// length over the normalized time.
+#[derive(Clone)]
+struct PathGuess {
+    spline: PathSpline,
+    /// (arc length, spline parameter)
+    table: Vec<(f64, f64)>,
+    /// The heading at the table's entries, on continuous branches.
+    unwrapped: Vec<f64>,
+    length: f64,
+    plane: Vec<usize>,
+    heading: Option<usize>,
+}
+
+impl PathGuess {
+    /// Sets the plane's states (and the heading) of `x` to the path's at
+    /// the normalized time `tau`, inside the states' bounds.
+    fn apply(&self, tau: f64, x: &mut [f64], states: &[crate::problem::VariableInfo]) {
+        let table = &self.table;
+        let target = tau.clamp(0.0, 1.0) * self.length;
+        let k = table
+            .partition_point(|&(l, _)| l < target)
+            .clamp(1, table.len() - 1);
+        let (l0, u0) = table[k - 1];
+        let (l1, u1) = table[k];
+        let par = if l1 > l0 {
+            u0 + (target - l0) / (l1 - l0) * (u1 - u0)
+        } else {
+            u1
         };
-        (guess, pts, length)
+        let (p, tan) = self.spline.eval(par);
+        for (c, &i) in self.plane.iter().enumerate() {
+            x[i] = p[c].clamp(states[i].lower, states[i].upper);
+        }
+        if let Some(h) = self.heading {
+            // the branch of the table's value next to this point
+            let v = nearest_branch(tan[1].atan2(tan[0]), self.unwrapped.get(k).copied());
+            x[h] = v.clamp(states[h].lower, states[h].upper);
+        }
+    }
+}
+
+/// Sets phase `k`'s time in `statics`: a free start to the previous
+/// phase's end (consecutive phases are joined in time), a free end to the
+/// start plus `duration`, or plus the default guess's duration of the
+/// phase (`defaults`) when there is none; within the variables' bounds.
+fn chain_phase(
+    info: &ProblemInfo,
+    k: usize,
+    statics: &mut [f64],
+    defaults: &[f64],
+    duration: Option<f64>,
+) {
+    let Some(p) = info.phases.get(k) else {
+        return;
+    };
+    let clamp = |m: usize, v: f64| v.clamp(info.statics[m].lower, info.statics[m].upper);
+    if let (TimeEnd::Static(m), Some(prev)) = (p.start, k.checked_sub(1)) {
+        let end = info.phases[prev].time_at(statics, 1.0);
+        statics[m] = clamp(m, end);
+    }
+    if let TimeEnd::Static(m) = p.end {
+        let start = p.time_at(statics, 0.0);
+        let d = duration
+            .unwrap_or_else(|| p.time_at(defaults, 1.0) - p.time_at(defaults, 0.0))
+            .max(0.0);
+        statics[m] = clamp(m, start + d);
     }
 }
 
@@ -653,6 +833,14 @@ pub fn pso_seed<'a>(
 /// The blocked regions of `model`'s plane as the seeder sees them (see
 /// [`corridor`](super::corridor)), to class paths and solutions by corridor.
 pub fn block_map(model: &dyn OcpModel, settings: &PsoSettings) -> Result<BlockMap, PsoError> {
+    if model
+        .info()
+        .seed
+        .as_ref()
+        .is_some_and(|s| !s.legs.is_empty())
+    {
+        return Err(PsoError::Phases);
+    }
     Ok(Swarm::try_new(model, settings)?.block_map())
 }
 
@@ -687,6 +875,9 @@ pub fn pso_candidates<'a>(
     model: &'a dyn OcpModel,
     settings: &PsoSettings,
 ) -> Result<Vec<PsoSeed<'a>>, PsoError> {
+    if let Some(spec) = model.info().seed.as_ref().filter(|s| !s.legs.is_empty()) {
+        return Ok(vec![phased_seed(model, settings, &spec.legs)?]);
+    }
     let swarm = Swarm::try_new(model, settings)?;
     let started = Instant::now();
     let timed_out = AtomicBool::new(false);
@@ -750,6 +941,104 @@ pub fn pso_candidates<'a>(
             }
         })
         .collect())
+}
+
+/// The seed of a problem in phases: each seeded phase's path between its
+/// fixed ends, planned in phase order (a phase's start time is where the
+/// earlier phases' paths end it), the phases' guesses put together. Each
+/// leg has its own block's settings but for `rng`, `candidates`, `threads`
+/// and `time_limit`, which are the problem's (`settings`); leg `i` runs
+/// on `rng + i`, so that two legs alike do not draw the same particles.
+fn phased_seed<'a>(
+    model: &'a dyn OcpModel,
+    settings: &PsoSettings,
+    legs: &[SeedLeg],
+) -> Result<PsoSeed<'a>, PsoError> {
+    let info = model.info();
+    let started = Instant::now();
+    let timed_out = AtomicBool::new(false);
+    let defaults = default_guess(model).statics;
+    let mut statics = defaults.clone();
+    let mut chained = 0;
+    let (mut along, mut held, mut waypoints) = (vec![], vec![], Vec::<Vec<f64>>::new());
+    let (mut length, mut violation, mut fitness) = (0.0, 0.0, 0.0);
+    for (i, leg) in legs.iter().enumerate() {
+        for k in chained..leg.phase {
+            chain_phase(info, k, &mut statics, &defaults, None);
+        }
+        let ps = PsoSettings {
+            rng: settings.rng.wrapping_add(i as u64),
+            candidates: 1,
+            threads: settings.threads,
+            time_limit: settings.time_limit,
+            ..leg.pso.clone()
+        };
+        let base = InitialGuess {
+            statics: statics.clone(),
+            ..default_guess(model)
+        };
+        let swarm = Swarm::for_leg(model, &ps, Leg::of_phase(leg), base)?;
+        let ends = swarm.run_all(started, &timed_out)?;
+        let (best, fit) = ends
+            .iter()
+            .map(|e| &e.best)
+            .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+            .ok_or(PsoError::NoPath)?;
+        let (path, pts) = swarm.path_guess(best, true);
+        swarm.statics_for(path.length, &mut statics);
+        if swarm.heading.is_some() {
+            held.push(swarm.path_guess(best, false).0);
+        }
+        along.push(path);
+        for p in pts {
+            if waypoints.last() != Some(&p) {
+                waypoints.push(p);
+            }
+        }
+        length += fit.1;
+        violation += fit.2 / legs.len() as f64;
+        fitness += fit.0;
+        chained = leg.phase + 1;
+    }
+    for k in chained..info.phases.len() {
+        chain_phase(info, k, &mut statics, &defaults, None);
+    }
+    let compose = |paths: Vec<PathGuess>| {
+        let base = default_guess(model);
+        let states = info.states.clone();
+        let trajectory = move |tau: f64| {
+            let (mut x, u) = (base.trajectory)(tau);
+            for p in &paths {
+                p.apply(tau, &mut x, &states);
+            }
+            (x, u)
+        };
+        InitialGuess {
+            statics: statics.clone(),
+            trajectory: Box::new(trajectory),
+            warm: None,
+        }
+    };
+    let heading_held = (settings.candidates > 1 && !held.is_empty()).then(|| {
+        // a leg without a heading keeps its path in the held guess too
+        let mut paths = held;
+        paths.extend(along.iter().filter(|p| p.heading.is_none()).cloned());
+        compose(paths)
+    });
+    Ok(PsoSeed {
+        guess: compose(along),
+        waypoints,
+        heading_held,
+        class: Vec::new(),
+        report: PsoReport {
+            length,
+            violation,
+            fitness,
+            swarms: settings.swarms.max(1),
+            seconds: started.elapsed().as_secs_f64(),
+            timed_out: timed_out.load(Ordering::Relaxed),
+        },
+    })
 }
 
 /// The angle `raw + 2 pi k` nearest to `near` (`raw` itself without one).

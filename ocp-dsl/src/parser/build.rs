@@ -486,6 +486,7 @@ fn seed(p: Pair<Rule>) -> Seed {
         kind,
         entries,
         span,
+        phase: None,
     }
 }
 

@@ -69,6 +69,8 @@ struct Plan {
     global_defines: Vec<DefItem>,
     global_dynamics: Vec<DynItem>,
     global_path: Vec<ConItem>,
+    /// Seed blocks outside the phases: each phase without its own has them.
+    global_seeds: Vec<Seed>,
 }
 
 impl Plan {
@@ -85,6 +87,7 @@ impl Plan {
             global_defines: Vec::new(),
             global_dynamics: Vec::new(),
             global_path: Vec::new(),
+            global_seeds: Vec::new(),
         };
         let mut taken: HashSet<String> = HashSet::new();
         for (item, span) in &file.items {
@@ -98,15 +101,7 @@ impl Plan {
                     .with_label("outside every phase")
                     .with_help("move it into the phases: `phase a { time t in [0, t1]; ... }`"),
                 ),
-                Item::Seed(s) => errs.push(
-                    Diagnostic::error(
-                        "E100",
-                        s.span,
-                        "seed blocks are not supported with phases yet",
-                    )
-                    .with_label("a later version of the language")
-                    .with_help("the phases start from the default guess and the `guess` blocks"),
-                ),
+                Item::Seed(s) => plan.global_seeds.push(s.clone()),
                 Item::States(v) => plan.global_states.extend(v.iter().cloned()),
                 Item::Controls(v) => plan.global_controls.extend(v.iter().cloned()),
                 Item::Define(v) => plan.global_defines.extend(v.iter().cloned()),
@@ -323,6 +318,22 @@ impl Plan {
                 b.guess.extend(g.iter().map(|e| r.guess_entry(e)));
             }
         }
+        let own_seeds: Vec<&Seed> = p
+            .items
+            .iter()
+            .filter_map(|(i, _)| match i {
+                Item::Seed(s) => Some(s),
+                _ => None,
+            })
+            .collect();
+        let seeds = if own_seeds.is_empty() {
+            self.global_seeds.iter().collect()
+        } else {
+            own_seeds
+        };
+        let own: HashSet<&str> = ps.iter().map(|d| d.name.name.as_str()).collect();
+        b.seeds
+            .extend(seeds.into_iter().map(|s| phase_seed(s, pname, &own)));
         // a phase runs forwards
         if !(is_number(ts) && is_number(te)) {
             let d = r.duration.clone().unwrap_or_else(|| number(1.0, *tspan));
@@ -546,7 +557,50 @@ impl Plan {
         ] {
             out.push((item, tspan));
         }
+        out.extend(b.seeds.into_iter().map(|s| {
+            let span = s.span;
+            (Item::Seed(s), span)
+        }));
         out
+    }
+}
+
+/// Seed block `s` for phase `pname`: its plane and heading renamed to the
+/// phase's copies of the states it names (`own`).
+fn phase_seed(s: &Seed, pname: &str, own: &HashSet<&str>) -> Seed {
+    let rename = |id: &Ident| Ident {
+        name: if own.contains(id.name.as_str()) {
+            qualified(pname, &id.name)
+        } else {
+            id.name.clone()
+        },
+        span: id.span,
+    };
+    let entries = s
+        .entries
+        .iter()
+        .map(|e| {
+            let value = match (&e.value, e.key.name.as_str()) {
+                (SeedValue::Names(n), "plane") => SeedValue::Names(n.iter().map(rename).collect()),
+                (
+                    SeedValue::Expr(Expr {
+                        kind: ExprKind::Name(n),
+                        span,
+                    }),
+                    "plane" | "heading",
+                ) => SeedValue::Expr(Expr {
+                    kind: ExprKind::Name(rename(n)),
+                    span: *span,
+                }),
+                (v, _) => v.clone(),
+            };
+            SeedEntry { value, ..e.clone() }
+        })
+        .collect();
+    Seed {
+        entries,
+        phase: Some(pname.to_string()),
+        ..s.clone()
     }
 }
 
@@ -576,6 +630,7 @@ struct Lowered {
     fin: Vec<ConItem>,
     boundary: Vec<ConItem>,
     guess: Vec<GuessEntry>,
+    seeds: Vec<Seed>,
 }
 
 /// What the lowering gathers: the blocks and the phases' layout.

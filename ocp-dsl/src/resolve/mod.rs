@@ -35,7 +35,8 @@ use crate::diagnostics::{suggestions, Diagnostic, SourceFile};
 use crate::ir::{BFn, Ex, Input, Kind, Range, UFn, Variability};
 use crate::units::{eval_unit_scaled, Dim, Ratio};
 use ocp_core::problem::{
-    ConstraintInfo, ProblemInfo, SeedSpec, Sense as CoreSense, TimeEnd, TimeInfo, VariableInfo,
+    ConstraintInfo, ProblemInfo, SeedLeg, SeedSpec, Sense as CoreSense, TimeEnd, TimeInfo,
+    VariableInfo,
 };
 use ocp_core::seed::pso::PsoSettings;
 use ocp_core::settings::{OptionValue, SettingError, Settings};

@@ -31,10 +31,154 @@ impl<'a> Resolver<'a> {
             .iter()
             .filter_map(|(i, _)| if let Item::Seed(s) = i { Some(s) } else { None })
             .collect();
+        if file.phased {
+            return self.phase_seeds(file, &seeds, initial, fin);
+        }
         if seeds.len() > 1 {
             self.err("E098", seeds[1].span, "a model has at most one seed block");
         }
         let s = *seeds.first()?;
+        let ends: Vec<_> = (0..self.states.len())
+            .map(|i| (initial[i].map(|v| v.0), fin[i].map(|v| v.0)))
+            .collect();
+        let free_time =
+            matches!(self.tf, EndVal::Static(_)) || matches!(self.t0, EndVal::Static(_));
+        let (plane, heading, pso) = self.seed_block(s, &ends, free_time, None)?;
+        Some(SeedSpec {
+            plane,
+            heading,
+            pso,
+            legs: Vec::new(),
+        })
+    }
+
+    /// The seed blocks of a problem in phases, one leg per seeded phase
+    /// (the lowering gave each phase its own block or the global one).
+    fn phase_seeds(
+        &mut self,
+        file: &'a ast::File,
+        seeds: &[&Seed],
+        initial: &[Option<(f64, Span)>],
+        fin: &[Option<(f64, Span)>],
+    ) -> Option<SeedSpec> {
+        let mut legs: Vec<SeedLeg> = Vec::new();
+        let mut ok = true;
+        for s in seeds {
+            let Some(k) = s
+                .phase
+                .as_ref()
+                .and_then(|n| file.phases.iter().position(|l| &l.name == n))
+            else {
+                continue;
+            };
+            if legs.iter().any(|l| l.phase == k) {
+                self.err(
+                    "E098",
+                    s.span,
+                    format!("phase '{}' has two seed blocks", file.phases[k].name),
+                );
+                ok = false;
+                continue;
+            }
+            let ends = self.phase_plane_ends(file, k, initial, fin);
+            let free_time = [&file.phases[k].start, &file.phases[k].end]
+                .iter()
+                .any(|e| self.is_static_name(e));
+            let Some((plane, heading, pso)) =
+                self.seed_block(s, &ends, free_time, Some(&file.phases[k].name))
+            else {
+                ok = false;
+                continue;
+            };
+            let at = |i: usize, end: bool| {
+                let (a, b) = ends[i];
+                if end {
+                    b
+                } else {
+                    a
+                }
+            };
+            legs.push(SeedLeg {
+                phase: k,
+                start: plane.iter().map(|&i| at(i, false).unwrap_or(0.0)).collect(),
+                end: plane.iter().map(|&i| at(i, true).unwrap_or(0.0)).collect(),
+                heading_ends: heading.map_or((None, None), |h| ends[h]),
+                plane,
+                heading,
+                pso,
+            });
+        }
+        legs.sort_by_key(|l| l.phase);
+        let first = legs.first()?.clone();
+        ok.then_some(SeedSpec {
+            plane: first.plane,
+            heading: first.heading,
+            pso: first.pso,
+            legs,
+        })
+    }
+
+    /// Per state, its value at phase `k`'s start and end where fixed: by
+    /// the phase's own `initial` and `final`, or, for a copy of a state the
+    /// neighbouring phase has too, by that phase's `final` (for the start)
+    /// or `initial` (for the end).
+    fn phase_plane_ends(
+        &self,
+        file: &ast::File,
+        k: usize,
+        initial: &[Option<(f64, Span)>],
+        fin: &[Option<(f64, Span)>],
+    ) -> Vec<(Option<f64>, Option<f64>)> {
+        let index = |name: &str| match self.globals.get(name) {
+            Some(Decl {
+                kind: DeclKind::State,
+                index,
+                ..
+            }) => Some(*index),
+            _ => None,
+        };
+        // phase `j`'s copy of the state the user calls `user`
+        let copy_in = |j: usize, user: &str| {
+            file.phases
+                .get(j)?
+                .states
+                .iter()
+                .find(|(_, u)| u == user)
+                .and_then(|(c, _)| index(c))
+        };
+        let mut ends = vec![(None, None); self.states.len()];
+        for (copy, user) in &file.phases[k].states {
+            let Some(i) = index(copy) else { continue };
+            let start = initial[i].map(|v| v.0).or_else(|| {
+                let j = copy_in(k.checked_sub(1)?, user)?;
+                fin[j].map(|v| v.0)
+            });
+            let end = fin[i]
+                .map(|v| v.0)
+                .or_else(|| initial[copy_in(k + 1, user)?].map(|v| v.0));
+            ends[i] = (start, end);
+        }
+        ends
+    }
+
+    /// Whether `e` names a static variable (a free end of a phase).
+    fn is_static_name(&self, e: &Expr) -> bool {
+        matches!(&e.kind, ExprKind::Name(n) if matches!(
+            self.globals.get(&n.name),
+            Some(Decl { kind: DeclKind::Static, .. })
+        ))
+    }
+
+    /// One seed block's plane, heading and settings; `ends` gives each
+    /// state's fixed values at the start and end of what it seeds (the
+    /// phase `phase`, or the whole horizon).
+    fn seed_block(
+        &mut self,
+        s: &Seed,
+        ends: &[(Option<f64>, Option<f64>)],
+        free_time: bool,
+        phase: Option<&str>,
+    ) -> Option<(Vec<usize>, Option<usize>, PsoSettings)> {
         if s.kind.name != "pso" {
             self.err(
                 "E098",
@@ -71,7 +215,7 @@ impl<'a> Resolver<'a> {
                 continue;
             }
             match key {
-                "plane" => match self.seed_plane(e, initial, fin) {
+                "plane" => match self.seed_plane(e, ends, phase) {
                     Some(p) => plane = p,
                     None => ok = false,
                 },
@@ -109,13 +253,17 @@ impl<'a> Resolver<'a> {
             );
             ok = false;
         }
-        let free_time =
-            matches!(self.tf, EndVal::Static(_)) || matches!(self.t0, EndVal::Static(_));
         if free_time && !settings.iter().any(|(k, _)| k == "speed") {
+            let what = match phase {
+                Some(p) => format!("the time of phase '{p}' is free"),
+                None => "the time horizon is free".to_string(),
+            };
             self.err(
                 "E098",
                 s.span,
-                "seed pso needs 'speed = ...;' when the time horizon is free (tf = length / speed)",
+                format!(
+                    "seed pso needs 'speed = ...;' when {what} (its duration = length / speed)"
+                ),
             );
             ok = false;
         }
@@ -124,11 +272,7 @@ impl<'a> Resolver<'a> {
             let known = pso.set(k, *v);
             debug_assert!(known, "seed key {k} checked above");
         }
-        ok.then_some(SeedSpec {
-            plane,
-            heading,
-            pso,
-        })
+        ok.then_some((plane, heading, pso))
     }
 
     /// A state named in the seed block.
@@ -150,8 +294,8 @@ impl<'a> Resolver<'a> {
     fn seed_plane(
         &mut self,
         e: &SeedEntry,
-        initial: &[Option<(f64, Span)>],
-        fin: &[Option<(f64, Span)>],
+        ends: &[(Option<f64>, Option<f64>)],
+        phase: Option<&str>,
     ) -> Option<Vec<usize>> {
         let mut plane = Vec::new();
         let mut ok = true;
@@ -181,12 +325,18 @@ impl<'a> Resolver<'a> {
         for n in &names {
             match self.seed_state(n) {
                 Some(i) => {
-                    if initial[i].is_none() || fin[i].is_none() {
-                        self.err(
-                                        "E098",
-                                        n.span,
-                                        format!("the seed's plane state '{}' must be fixed in both initial {{ }} and final {{ }}", n.name),
-                                    );
+                    if ends[i].0.is_none() || ends[i].1.is_none() {
+                        let msg = match phase {
+                            Some(p) => {
+                                let user = n.name.strip_prefix(&format!("{p}.")).unwrap_or(&n.name);
+                                format!("the seed's plane state '{user}' must be fixed at both ends of phase '{p}'")
+                            }
+                            None => format!("the seed's plane state '{}' must be fixed in both initial {{ }} and final {{ }}", n.name),
+                        };
+                        let d = self.err("E098", n.span, msg);
+                        if phase.is_some() {
+                            d.helps.push("by the phase's initial { } and final { }, or by the previous phase's final { } and the next phase's initial { }".into());
+                        }
                         ok = false;
                     }
                     let v = &self.states[i];
