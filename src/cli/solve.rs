@@ -172,6 +172,14 @@ pub fn run(args: &mut Args) -> Result<i32> {
             println!("note      {n}");
         }
         print_verification(model, report);
+        // checks failed on a mesh the solve was not allowed to refine: the
+        // step that usually mends it is one flag away
+        if !report.verified
+            && settings.mesh == ocp_core::settings::MeshMode::Fixed
+            && sol.status.is_success()
+        {
+            println!("  hint     --solver mesh=hp (or `mesh = hp;` in the solver block) refines the mesh until these checks pass, or says which still fail");
+        }
         if let Some(path) = &settings.output {
             println!("output    {path}");
         }
