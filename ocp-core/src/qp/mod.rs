@@ -166,6 +166,14 @@ pub trait QpSolver {
     /// from, for a backend that picks its method by the structure (the
     /// others ignore it).
     fn set_intervals(&mut self, _intervals: usize) {}
+    /// The elastic QP of `qp` solved natively: `qp`'s objective plus 1 per
+    /// unit of violation of each inequality row, its equality rows and
+    /// bounds hard. `None` (the default) when the backend has no such
+    /// method or this QP has no solution so; the caller then solves the
+    /// elastic QP with slack variables through [`QpSolver::solve`].
+    fn solve_elastic(&mut self, _qp: &QpData) -> Option<QpSolution> {
+        None
+    }
 }
 
 /// `qp = auto`: the condensed method where the mesh is one interval (its
@@ -195,6 +203,14 @@ impl QpSolver for AutoQp {
 
     fn stats(&self) -> QpStats {
         self.condensed.stats() + self.ipm.stats()
+    }
+
+    fn solve_elastic(&mut self, qp: &QpData) -> Option<QpSolution> {
+        if self.one_interval {
+            self.condensed.solve_elastic(qp)
+        } else {
+            None
+        }
     }
 
     fn set_intervals(&mut self, intervals: usize) {

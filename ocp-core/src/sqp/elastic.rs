@@ -137,27 +137,51 @@ pub(super) fn qp_step(
     let mut found = None;
     let mut last_lin: Option<f64> = None;
     for _ in 0..5 {
-        // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w
-        let mut el = Elastic::new(p, jac, (lo, hi), 1e-8);
-        let nnz_p = p.nnz();
-        el.p.nzval[..nnz_p].iter_mut().for_each(|v| *v /= *nu);
-        let mut q: Vec<f64> = g.iter().map(|v| v / *nu).collect();
-        q.extend(std::iter::repeat_n(1.0, el.k));
-        let big = 1e3 * (1.0 + theta);
-        let mut lbe = lb.to_vec();
-        lbe.extend(std::iter::repeat_n(0.0, el.k));
-        let mut ube = ub.to_vec();
-        ube.extend(std::iter::repeat_n(big, el.k));
-        let data = QpData {
-            p: &el.p,
-            q: &q,
-            a: &el.a,
-            l: lo,
-            u: hi,
-            lb: &lbe,
-            ub: &ube,
+        // scaled by 1/nu: min (d'Bd/2 + g'd)/nu + 1'v + 1'w. With the
+        // penalty at RESTART_PENALTY or more the steps are about
+        // feasibility, and a backend with its own elastic method (the
+        // condensed one: rows relaxed, the dynamics met) solves it without
+        // the slacks; below it, the slack on every row lets the first
+        // steps from a poor guess leave the dynamics unmet, which from the
+        // AUV's straight line took fewer iterations (docs/benchmarks.md)
+        let mut pn = p.clone();
+        pn.nzval.iter_mut().for_each(|v| *v /= *nu);
+        let qn: Vec<f64> = g.iter().map(|v| v / *nu).collect();
+        let native = if *nu >= RESTART_PENALTY {
+            qp.solve_elastic(&QpData {
+                p: &pn,
+                q: &qn,
+                a: jac,
+                l: lo,
+                u: hi,
+                lb,
+                ub,
+            })
+        } else {
+            None
         };
-        let mut s1 = qp.solve(&data);
+        let mut s1 = match native {
+            Some(s) => s,
+            None => {
+                let el = Elastic::new(&pn, jac, (lo, hi), 1e-8);
+                let mut q = qn.clone();
+                q.extend(std::iter::repeat_n(1.0, el.k));
+                let big = 1e3 * (1.0 + theta);
+                let mut lbe = lb.to_vec();
+                lbe.extend(std::iter::repeat_n(0.0, el.k));
+                let mut ube = ub.to_vec();
+                ube.extend(std::iter::repeat_n(big, el.k));
+                qp.solve(&QpData {
+                    p: &el.p,
+                    q: &q,
+                    a: &el.a,
+                    l: lo,
+                    u: hi,
+                    lb: &lbe,
+                    ub: &ube,
+                })
+            }
+        };
         observer.observe(&Event::QpSolved {
             status: s1.status,
             iterations: s1.iterations,

@@ -10,6 +10,15 @@
 //! programs", 1983), so a constraint joins or leaves by plane rotations in
 //! O(k^2) and nothing is refactored. The dual objective rises at every
 //! full step, so no working set repeats.
+//!
+//! Rows may be elastic (`caps`): a row side whose multiplier reaches its
+//! cap before the row holds gets a slack variable there and then, with
+//! that cap as its cost and a small curvature, so the row costs `cap` per
+//! unit of violation (the l1 elastic QP) and the dense QP grows only by
+//! the rows that end violated. At that instant the slack at zero is
+//! stationary (its cost equals the multiplier), so the dual method goes on
+//! from the same state; a slack that later turns negative is a violated
+//! bound `v >= 0` like any other.
 
 /// A constraint of the dense QP: a row of `C` or a bound on `w`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -29,6 +38,11 @@ pub(super) struct DenseQp<'a> {
     pub cu: &'a [f64],
     pub wl: &'a [f64],
     pub wu: &'a [f64],
+    /// Per leading row, the largest multiplier it takes before it is
+    /// relaxed (empty: every row is hard).
+    pub caps: &'a [f64],
+    /// The curvature of a slack.
+    pub slack_curvature: f64,
 }
 
 /// How a run ended.
@@ -53,6 +67,8 @@ pub(super) struct Answer {
 
 struct State<'a> {
     qp: &'a DenseQp<'a>,
+    /// The variables: the dense QP's, then the slacks added.
+    k: usize,
     /// `J`, column-major `k x k`.
     j: Vec<f64>,
     /// `R`, column-major `k x k`, upper triangular in its first `q` columns.
@@ -60,11 +76,13 @@ struct State<'a> {
     act: Vec<(Con, i8)>,
     u: Vec<f64>,
     w: Vec<f64>,
+    /// The row side each slack (variable `qp.k + t`) relaxes.
+    slacks: Vec<(usize, i8)>,
 }
 
 impl State<'_> {
     fn k(&self) -> usize {
-        self.qp.k
+        self.k
     }
 
     fn bound(&self, con: Con, side: i8) -> f64 {
@@ -72,18 +90,31 @@ impl State<'_> {
         match (con, side) {
             (Con::Row(i), 1) => qp.cu[i],
             (Con::Row(i), _) => qp.cl[i],
+            // a slack is non-negative
+            (Con::Var(j), 1) if j >= qp.k => f64::INFINITY,
+            (Con::Var(j), _) if j >= qp.k => 0.0,
             (Con::Var(j), 1) => qp.wu[j],
             (Con::Var(j), _) => qp.wl[j],
         }
     }
 
-    /// The constraint's row times `v`.
-    fn row_dot(&self, con: Con, v: &[f64]) -> f64 {
-        match con {
-            Con::Row(i) => {
-                let k = self.k();
-                dot(&self.qp.c[i * k..(i + 1) * k], v)
+    /// Row `i`'s value at `v` as its side `side` sees it: with that side's
+    /// slack, added to a lower side and taken from an upper one.
+    fn row_value(&self, i: usize, side: i8, v: &[f64]) -> f64 {
+        let k0 = self.qp.k;
+        let mut s = dot(&self.qp.c[i * k0..(i + 1) * k0], &v[..k0]);
+        for (t, &(r, sd)) in self.slacks.iter().enumerate() {
+            if r == i && sd == side {
+                s -= side as f64 * v[k0 + t];
             }
+        }
+        s
+    }
+
+    /// The constraint's row times `v`.
+    fn row_dot(&self, con: Con, side: i8, v: &[f64]) -> f64 {
+        match con {
+            Con::Row(i) => self.row_value(i, side, v),
             Con::Var(j) => v[j],
         }
     }
@@ -91,22 +122,60 @@ impl State<'_> {
     /// The slack `n'w - b` of the constraint in the form `n'w >= b`, with
     /// `n = -side * row`: negative when violated.
     fn slack(&self, con: Con, side: i8) -> f64 {
-        -(side as f64) * (self.row_dot(con, &self.w) - self.bound(con, side))
+        -(side as f64) * (self.row_dot(con, side, &self.w) - self.bound(con, side))
     }
 
     /// `J' n` for the constraint's normal `n`.
     fn jt_normal(&self, con: Con, side: i8) -> Vec<f64> {
-        let k = self.k();
+        let (k, k0) = (self.k(), self.qp.k);
         let sg = -(side as f64);
         match con {
             Con::Row(i) => {
-                let row = &self.qp.c[i * k..(i + 1) * k];
+                let row = &self.qp.c[i * k0..(i + 1) * k0];
+                // the slack enters the normal `n = -side * row` with +1
+                let mine: Vec<usize> = (self.slacks.iter().enumerate())
+                    .filter(|(_, &(r, sd))| r == i && sd == side)
+                    .map(|(t, _)| k0 + t)
+                    .collect();
                 (0..k)
-                    .map(|c| sg * dot(&self.j[c * k..(c + 1) * k], row))
+                    .map(|c| {
+                        let col = &self.j[c * k..(c + 1) * k];
+                        sg * dot(&col[..k0], row) + mine.iter().map(|&v| col[v]).sum::<f64>()
+                    })
                     .collect()
             }
             Con::Var(v) => (0..k).map(|c| sg * self.j[c * k + v]).collect(),
         }
+    }
+
+    /// The largest multiplier of row side `(con, side)` before it is
+    /// relaxed: its cap while it has no slack, else none.
+    fn cap(&self, con: Con, side: i8) -> f64 {
+        match con {
+            Con::Row(i) if i < self.qp.caps.len() && !self.slacks.contains(&(i, side)) => {
+                self.qp.caps[i]
+            }
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Adds a slack to row side `(i, side)`: a new variable at zero with
+    /// curvature `slack_curvature`, so `J` gains the trailing column
+    /// `e / sqrt(curvature)` and `R` keeps its triangle.
+    fn add_slack(&mut self, i: usize, side: i8) {
+        let (k, k1) = (self.k, self.k + 1);
+        let mut j = vec![0.0; k1 * k1];
+        let mut r = vec![0.0; k1 * k1];
+        for c in 0..k {
+            j[c * k1..c * k1 + k].copy_from_slice(&self.j[c * k..(c + 1) * k]);
+            r[c * k1..c * k1 + k].copy_from_slice(&self.r[c * k..(c + 1) * k]);
+        }
+        j[k * k1 + k] = 1.0 / self.qp.slack_curvature.sqrt();
+        self.j = j;
+        self.r = r;
+        self.k = k1;
+        self.w.push(0.0);
+        self.slacks.push((i, side));
     }
 
     /// Rotates columns `a` and `b` of `J` by `(c, s)`.
@@ -205,7 +274,8 @@ impl State<'_> {
                 let sg = -(side as f64);
                 match c {
                     Con::Row(r) => {
-                        let row = &self.qp.c[r * k..(r + 1) * k];
+                        let k0 = self.qp.k;
+                        let row = &self.qp.c[r * k0..(r + 1) * k0];
                         row.iter()
                             .enumerate()
                             .for_each(|(p, v)| nm[(p, i)] = sg * v);
@@ -283,25 +353,34 @@ impl State<'_> {
             in_set[self.flat(c)] = true;
         }
         let mut best: Option<(Con, i8, f64)> = None;
-        let mut consider = |c: Con, v: f64, lo: f64, hi: f64, nrm: f64| {
-            for (side, viol) in [(1i8, v - hi), (-1i8, lo - v)] {
+        let mut consider = |c: Con, (v_hi, v_lo): (f64, f64), lo: f64, hi: f64, nrm: f64| {
+            for (side, viol) in [(1i8, v_hi - hi), (-1i8, lo - v_lo)] {
                 let rel = viol / nrm;
                 if viol > tol * nrm && best.is_none_or(|b| rel > b.2) {
                     best = Some((c, side, rel));
                 }
             }
         };
-        let mc = qp.cl.len();
-        let cw =
-            faer::MatRef::from_row_major_slice(qp.c, mc, k) * faer::ColRef::from_slice(&self.w);
+        let (mc, k0) = (qp.cl.len(), qp.k);
+        let cw = faer::MatRef::from_row_major_slice(qp.c, mc, k0)
+            * faer::ColRef::from_slice(&self.w[..k0]);
+        let mut sides: Vec<(f64, f64)> = (0..mc).map(|i| (cw[i], cw[i])).collect();
+        for (t, &(r, side)) in self.slacks.iter().enumerate() {
+            if side == 1 {
+                sides[r].0 -= self.w[k0 + t];
+            } else {
+                sides[r].1 += self.w[k0 + t];
+            }
+        }
         for i in 0..mc {
             if !in_set[i] {
-                consider(Con::Row(i), cw[i], qp.cl[i], qp.cu[i], norms[i]);
+                consider(Con::Row(i), sides[i], qp.cl[i], qp.cu[i], norms[i]);
             }
         }
         for j in 0..k {
             if !in_set[qp.cl.len() + j] {
-                consider(Con::Var(j), self.w[j], qp.wl[j], qp.wu[j], 1.0);
+                let (lo, hi) = (self.bound(Con::Var(j), -1), self.bound(Con::Var(j), 1));
+                consider(Con::Var(j), (self.w[j], self.w[j]), lo, hi, 1.0);
             }
         }
         best.map(|(c, s, _)| (c, s))
@@ -367,7 +446,23 @@ impl State<'_> {
                     }
                 }
             }
-            let t = t1.min(t2);
+            // an elastic row side whose multiplier reaches its cap first:
+            // the one being added (t3) or a working one (t4)
+            let t3 = (self.cap(p, side) - up).max(0.0);
+            let mut t4 = f64::INFINITY;
+            let mut capped = None;
+            for (i, &r) in rv.iter().enumerate() {
+                let (c, sd) = self.act[i];
+                let cap = self.cap(c, sd);
+                if r < 0.0 && cap.is_finite() {
+                    let t = ((cap - self.u[i]) / -r).max(0.0);
+                    if t < t4 {
+                        t4 = t;
+                        capped = Some(i);
+                    }
+                }
+            }
+            let t = t1.min(t2).min(t3).min(t4);
             if t.is_infinite() {
                 return Ok(false);
             }
@@ -378,6 +473,27 @@ impl State<'_> {
                 *u = (*u - t * r).max(0.0);
             }
             up += t;
+            if t3 < t1.min(t2).min(t4) {
+                if let Con::Row(i) = p {
+                    self.add_slack(i, side);
+                }
+                continue;
+            }
+            if let Some(l) = capped.filter(|_| t4 < t1.min(t2)) {
+                // the working row takes its slack: out of the working set,
+                // the slack added at zero, back in with the same multiplier
+                // (it holds with the slack at zero, and the slack's cost
+                // equals that multiplier, so the point stays stationary)
+                let (c, sd) = self.act[l];
+                let mult = self.u[l];
+                self.drop(l);
+                if let Con::Row(i) = c {
+                    self.add_slack(i, sd);
+                }
+                let dn = self.jt_normal(c, sd);
+                self.add(c, sd, dn, mult);
+                continue;
+            }
             if t2 <= t1 {
                 self.add(p, side, d, up);
                 return Ok(true);
@@ -456,11 +572,13 @@ pub(super) fn solve(qp: &DenseQp, prefer: &[(Con, i8)], tol: f64, limit: usize) 
         .collect();
     let mut st = State {
         qp,
+        k,
         j,
         r: vec![0.0; k * k],
         act: Vec::new(),
         u: Vec::new(),
         w,
+        slacks: Vec::new(),
     };
     let mut changes = 0;
     let prefer = if st.start_from(prefer) {
@@ -475,9 +593,12 @@ pub(super) fn solve(qp: &DenseQp, prefer: &[(Con, i8)], tol: f64, limit: usize) 
             Err(end) => return fail(end),
         }
     }
+    // the slacks' own bounds are not constraints of the dense QP
     let active = (st.act.iter().zip(&st.u))
+        .filter(|(&(c, _), _)| !matches!(c, Con::Var(j) if j >= k))
         .map(|(&(c, s), &u)| (c, s, u))
         .collect();
+    st.w.truncate(k);
     Answer {
         end: End::Solved,
         w: st.w,
@@ -506,6 +627,8 @@ mod tests {
             cu: &[1.0],
             wl: &[0.0, 0.0],
             wu: &[10.0, 10.0],
+            caps: &[],
+            slack_curvature: 0.0,
         };
         let a = solve(&qp, &[], 1e-12, 100);
         assert_eq!(a.end, End::Solved);
@@ -513,6 +636,45 @@ mod tests {
         assert_eq!(a.active.len(), 1);
         assert_eq!((a.active[0].0, a.active[0].1), (Con::Row(0), 1));
         assert!((a.active[0].2 - 1.5).abs() < 1e-12);
+    }
+
+    /// An elastic row: min w^2/2 + cap max(0, 2 - w) with w <= 1. With cap
+    /// 0.5 the penalty's slope balances the objective's at w = 0.5; with
+    /// cap 3 the bound holds w at 1, the row's multiplier at its cap and
+    /// the bound's at 3 - 1 = 2 (curvature 1e-10 on the slack: both to 1e-8).
+    #[test]
+    fn an_elastic_row_costs_its_cap_per_unit_of_violation() {
+        let h = [1.0];
+        for (cap, w, row_mult) in [(0.5, 0.5, None), (3.0, 1.0, Some(3.0))] {
+            let qp = DenseQp {
+                k: 1,
+                h: &h,
+                g: &[0.0],
+                c: &[1.0],
+                cl: &[2.0],
+                cu: &[f64::INFINITY],
+                wl: &[-10.0],
+                wu: &[1.0],
+                caps: &[cap],
+                slack_curvature: 1e-10,
+            };
+            let a = solve(&qp, &[], 1e-12, 100);
+            assert_eq!(a.end, End::Solved);
+            assert!((a.w[0] - w).abs() < 1e-8, "cap {cap}: w = {}", a.w[0]);
+            let row = a.active.iter().find(|x| x.0 == Con::Row(0));
+            let bound = a.active.iter().find(|x| x.0 == Con::Var(0));
+            match row_mult {
+                None => assert!(row.is_some_and(|r| (r.2 - cap).abs() < 1e-8)),
+                Some(m) => {
+                    assert!(
+                        row.is_some_and(|r| (r.2 - m).abs() < 1e-8),
+                        "{:?}",
+                        a.active
+                    );
+                    assert!(bound.is_some_and(|b| b.1 == 1 && (b.2 - 2.0).abs() < 1e-8));
+                }
+            }
+        }
     }
 
     #[test]
@@ -527,6 +689,8 @@ mod tests {
             cu: &[3.0],
             wl: &[-1.0],
             wu: &[1.0],
+            caps: &[],
+            slack_curvature: 0.0,
         };
         assert_eq!(solve(&qp, &[], 1e-12, 100).end, End::Infeasible);
     }

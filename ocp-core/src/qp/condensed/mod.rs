@@ -71,6 +71,17 @@ impl std::fmt::Debug for CondensedQp {
     }
 }
 
+/// The largest violation of `qp`'s bounds and equality rows at `d`.
+fn hard_violation(qp: &QpData, kinds: &[Kind], d: &[f64]) -> f64 {
+    let mut ad = vec![0.0; qp.m()];
+    qp.a.mul_add(d, &mut ad);
+    let rows = (0..qp.m())
+        .filter(|&i| kinds[i] == Kind::Eq)
+        .map(|i| (qp.l[i] - ad[i]).abs());
+    let bounds = (0..qp.n()).map(|j| (qp.lb[j] - d[j]).max(d[j] - qp.ub[j]));
+    rows.chain(bounds).fold(0.0, f64::max)
+}
+
 /// `P d + q + A'y + z`.
 fn residual(qp: &QpData, d: &[f64], y: &[f64], z: &[f64]) -> Vec<f64> {
     let mut r: Vec<f64> = qp.q.iter().zip(z).map(|(a, b)| a + b).collect();
@@ -99,10 +110,20 @@ impl CondensedQp {
     pub fn solve_own(&mut self, qp: &QpData) -> Option<QpSolution> {
         let kinds = Kind::of(qp);
         let slot = self.slot(shape_key(qp, &kinds));
-        self.solve_in(qp, &kinds, slot)
+        self.solve_in(qp, &kinds, slot, false)
     }
 
-    fn solve_in(&mut self, qp: &QpData, kinds: &[Kind], slot: usize) -> Option<QpSolution> {
+    /// With `elastic`, the inequality rows may be violated at a cost of 1
+    /// per unit (the l1 elastic QP) while the equality rows (the defects,
+    /// which any controls can meet) and the bounds stay hard; `None` also
+    /// when that QP has no solution with them hard.
+    fn solve_in(
+        &mut self,
+        qp: &QpData,
+        kinds: &[Kind],
+        slot: usize,
+        elastic: bool,
+    ) -> Option<QpSolution> {
         let (n, m) = (qp.n(), qp.m());
         if let Some(status) = qp.invalid() {
             return Some(QpSolution::failed(n, m, status));
@@ -130,11 +151,26 @@ impl CondensedQp {
         let tol_p = self.tol * (1.0 + bn);
         // a QP whose working set changes by more than a few times the
         // variables costs less in the interior-point method
-        let limit = 3 * red.k() + 50;
-        let ans = goldfarb::solve(&red.dense(), &prefer, tol_p, limit);
+        let limit = 3 * red.k() + 50 + if elastic { red.ineq_rows.len() } else { 0 };
+        // a unit of a row's violation costs 1 in the QP's own units: in the
+        // equilibrated one, the objective's scale over the row's
+        let caps: Vec<f64> = if elastic {
+            red.ineq_rows.iter().map(|&i| sc.c / sc.e[i]).collect()
+        } else {
+            Vec::new()
+        };
+        let k = red.k();
+        let hmax = (0..k).fold(0.0f64, |a, i| a.max(red.h[i * k + i].abs()));
+        let dense = goldfarb::DenseQp {
+            caps: &caps,
+            slack_curvature: 1e-8 * hmax.max(1.0),
+            ..red.dense()
+        };
+        let ans = goldfarb::solve(&dense, &prefer, tol_p, limit);
         self.stats.schur_updates += ans.changes;
         match ans.end {
             End::Solved => {}
+            End::Infeasible if elastic => return None,
             End::Infeasible => return Some(QpSolution::failed(n, m, QpStatus::Infeasible)),
             End::Indefinite => return None,
             End::Iterations => {
@@ -162,7 +198,12 @@ impl CondensedQp {
         // the elimination's roundoff shows in the stationarity of the
         // basic columns and in the equality rows
         let scale = 1.0 + norm_inf(s.q).max(norm_inf(&y)).max(norm_inf(&z));
-        if norm_inf(&r) > 1e-7 * scale || s.violation(&d) > 1e3 * tol_p {
+        let violation = if elastic {
+            hard_violation(&s, kinds, &d)
+        } else {
+            s.violation(&d)
+        };
+        if norm_inf(&r) > 1e-7 * scale || violation > 1e3 * tol_p {
             return None;
         }
         self.cache[slot].last = (ans.active.iter())
@@ -185,6 +226,14 @@ impl QpSolver for CondensedQp {
         "condensed"
     }
 
+    fn solve_elastic(&mut self, qp: &QpData) -> Option<QpSolution> {
+        let kinds = Kind::of(qp);
+        let slot = self.slot(shape_key(qp, &kinds));
+        let sol = self.solve_in(qp, &kinds, slot, true)?;
+        self.stats.solves += 1;
+        Some(sol)
+    }
+
     fn stats(&self) -> QpStats {
         let ipm = self.fallback.stats();
         // the handed-on solves are counted once, as this method's
@@ -195,7 +244,7 @@ impl QpSolver for CondensedQp {
         self.stats.solves += 1;
         let kinds = Kind::of(qp);
         let slot = self.slot(shape_key(qp, &kinds));
-        if let Some(sol) = self.solve_in(qp, &kinds, slot) {
+        if let Some(sol) = self.solve_in(qp, &kinds, slot, false) {
             return sol;
         }
         self.stats.fallbacks += 1;

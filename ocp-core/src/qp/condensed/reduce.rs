@@ -63,6 +63,8 @@ impl Reduced {
             cu: &self.cu,
             wl: &self.wl,
             wu: &self.wu,
+            caps: &[],
+            slack_curvature: 0.0,
         }
     }
 
