@@ -462,3 +462,114 @@ fn condensed_alone_solves_known_qps() {
         .expect("condensed");
     assert_eq!(s.status, QpStatus::Infeasible);
 }
+
+/// The condensed method's own elastic QP (a row relaxed when its
+/// multiplier reaches 1) against the same problem written with a slack per
+/// row side and solved by the interior-point method: random convex QPs
+/// whose rows contradict each other (the first two ask for `a'd >= 0.5`
+/// and `a'd <= -0.5`), so every answer violates some. The elastic
+/// objective `d'Pd/2 + q'd + sum of violations` must agree.
+#[test]
+fn the_condensed_elastic_qp_matches_the_slack_formulation() {
+    use ocp_core::qp::{CondensedQp, IpmQp, QpSolver};
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % 20001) as f64 / 10000.0 - 1.0
+    };
+    for trial in 0..20 {
+        let (n, m) = (5 + trial % 4, 5);
+        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+        let mut pd = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
+                    + if i == j { 0.1 } else { 0.0 };
+            }
+        }
+        let mut ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+        let first: Vec<f64> = ad[..n].to_vec();
+        ad[n..2 * n].copy_from_slice(&first);
+        let l = vec![0.5, f64::NEG_INFINITY, -0.2, f64::NEG_INFINITY, -0.1];
+        let u = vec![f64::INFINITY, -0.5, 0.3, 0.2, 0.1];
+        let q: Vec<f64> = (0..n).map(|_| rnd()).collect();
+        let (lb, ub) = (vec![-2.0; n], vec![2.0; n]);
+        let p = dense_to_csc(n, n, &pd, true);
+        let a = dense_to_csc(m, n, &ad, false);
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            l: &l,
+            u: &u,
+            lb: &lb,
+            ub: &ub,
+        };
+        let elastic_value = |d: &[f64]| {
+            let mut ad = vec![0.0; m];
+            a.mul_add(d, &mut ad);
+            let viol: f64 = (0..m)
+                .map(|i| (l[i] - ad[i]).max(0.0) + (ad[i] - u[i]).max(0.0))
+                .sum();
+            data.objective(d) + viol
+        };
+        let native = CondensedQp::default()
+            .solve_elastic(&data)
+            .expect("the condensed elastic QP");
+        assert_eq!(native.status, QpStatus::Solved, "trial {trial}");
+        // the slack formulation: a slack per finite side, cost 1
+        let sides: Vec<(usize, f64)> = (0..m)
+            .filter(|&i| l[i].is_finite())
+            .map(|i| (i, 1.0))
+            .chain((0..m).filter(|&i| u[i].is_finite()).map(|i| (i, -1.0)))
+            .collect();
+        let k = sides.len();
+        let mut pe = vec![0.0; (n + k) * (n + k)];
+        for i in 0..n {
+            for j in 0..n {
+                pe[i * (n + k) + j] = pd[i * n + j];
+            }
+        }
+        for s in 0..k {
+            pe[(n + s) * (n + k) + n + s] = 1e-10;
+        }
+        let mut ae = vec![0.0; m * (n + k)];
+        for i in 0..m {
+            ae[i * (n + k)..i * (n + k) + n].copy_from_slice(&ad[i * n..(i + 1) * n]);
+        }
+        for (s, &(i, sign)) in sides.iter().enumerate() {
+            ae[i * (n + k) + n + s] = sign;
+        }
+        let (pe, ae) = (
+            dense_to_csc(n + k, n + k, &pe, true),
+            dense_to_csc(m, n + k, &ae, false),
+        );
+        let mut qe = q.clone();
+        qe.extend(std::iter::repeat_n(1.0, k));
+        let mut lbe = lb.clone();
+        lbe.extend(std::iter::repeat_n(0.0, k));
+        let mut ube = ub.clone();
+        ube.extend(std::iter::repeat_n(1e3, k));
+        let slack = IpmQp::default().solve(&QpData {
+            p: &pe,
+            q: &qe,
+            a: &ae,
+            l: &l,
+            u: &u,
+            lb: &lbe,
+            ub: &ube,
+        });
+        assert!(slack.status.usable(), "trial {trial}: {:?}", slack.status);
+        let (f1, f2) = (elastic_value(&native.d), elastic_value(&slack.d[..n]));
+        assert!(
+            (f1 - f2).abs() < 1e-7 * (1.0 + f2.abs()),
+            "trial {trial}: condensed {f1}, slacks {f2}"
+        );
+        assert!(
+            data.violation(&native.d) > 0.1,
+            "trial {trial}: the rows contradict"
+        );
+    }
+}
