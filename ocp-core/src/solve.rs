@@ -11,7 +11,7 @@ use crate::sqp::{self, SqpResult, SqpSettings, SqpStatus};
 use crate::transcription::mesh::{RefineSettings, RefineStop};
 use crate::transcription::switches;
 use crate::transcription::{Costates, Gpm, GpmSettings, Mesh, Trajectory, TranscriptionError};
-use crate::verify::{check_mesh, MeshCheck};
+use crate::verify::{check_mesh, MeshCheck, MARGIN_TOL};
 use serde::{Deserialize, Serialize};
 
 /// What to solve with.
@@ -416,16 +416,30 @@ pub fn solve_refined(
                     // the first answer stands, as what it is against `tol`
                     return Ok(done(answer(sol, sol_tol), history, outcome));
                 };
-                sol = again;
-                sol_tol = tight;
-                sol_again = true;
                 if outcome == MeshOutcome::Converged {
                     // checked again: the answer to `tol` may have moved
+                    sol = again;
+                    sol_tol = tight;
+                    sol_again = true;
                     continue;
                 }
-                let check = check_mesh(model, &sol.trajectory, 100);
-                history.push(entry(&sol, &check, sol_tol, true));
-                return Ok(done(sol, history, outcome));
+                let again_check = check_mesh(model, &again.trajectory, 100);
+                let again_entry = entry(&again, &again_check, tight, true);
+                // on a mesh the refinement did not finish, the answer to
+                // `tol` can cross where the looser one did not (the car's:
+                // -2.6e-3 against -2e-6); the one that holds better stands
+                let before = history.last().map_or(f64::NEG_INFINITY, |h| h.min_margin);
+                let crosses = again_entry.min_margin < before.min(0.0) - MARGIN_TOL;
+                history.push(again_entry);
+                if crosses {
+                    observer.observe(&Event::MeshNote(&format!(
+                        "mesh {number:>2} again: the answer to tol {tight:.0e} is cut between the nodes by {:.3e}, the one to {sol_tol:.0e} by {:.3e}; that one stands",
+                        -history.last().map_or(0.0, |h| h.min_margin),
+                        -before
+                    )));
+                    return Ok(done(answer(sol, sol_tol), history, outcome));
+                }
+                return Ok(done(again, history, outcome));
             }
         };
         opts.mesh = next;
