@@ -85,7 +85,7 @@ impl QpBackend {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum MeshMode {
-    /// One mesh, solved once (`mesh = none`, default).
+    /// One mesh, solved once (`mesh = none` or `fixed`, default).
     #[default]
     Fixed,
     /// hp refinement until the ODE error and the dense margins meet their
@@ -198,7 +198,7 @@ const SCHEMA: &[(&str, Kind)] = &[
         Kind::Choice(&["auto", "ipm", "clarabel", "osqp", "active_set", "condensed"]),
     ),
     ("time_limit", Kind::Positive),
-    ("mesh", Kind::Choice(&["none", "hp"])),
+    ("mesh", Kind::Choice(&["none", "fixed", "hp"])),
     ("mesh_tol", Kind::Positive),
     ("max_mesh_iter", Kind::Int(0)),
     ("switches", Kind::Choice(&["on", "off"])),
@@ -396,6 +396,10 @@ mod tests {
         assert_eq!(s.qp, QpBackend::Clarabel);
         assert_eq!(s.sqp.tol, 1e-8);
         assert_eq!(s.first_mesh_intervals(), 8);
+        // `fixed` is `none` by another name
+        let mut f = s.clone();
+        f.set("mesh", &OptionValue::Text("fixed".into())).unwrap();
+        assert_eq!(f.mesh, MeshMode::Fixed);
         let before = s.clone();
         assert!(matches!(
             s.set("nodes", &OptionValue::Number(2.5)),
