@@ -34,6 +34,18 @@ pub const STALL_DECREASE: f64 = 0.01;
 pub const FLAT_STEPS: usize = 3;
 /// See [`FLAT_STEPS`].
 pub const FLAT_DECREASE: f64 = 0.05;
+/// Elastic steps in a row, with the penalty at its cap (the objective
+/// weighed nothing), whose QPs put the least violation a step can reach
+/// to first order at one positive value (within [`SETTLED_CHANGE`],
+/// relative) and at least [`SETTLED_SHARE`] of the violation itself:
+/// `LocallyInfeasible`. The iterates then only close in on that value, a
+/// few percent a step, which the rules above wait out (the AUV with too
+/// short a horizon: 20 iterations from 2.7 down to its 1.15).
+pub const SETTLED_STEPS: usize = 5;
+/// See [`SETTLED_STEPS`].
+pub const SETTLED_CHANGE: f64 = 0.01;
+/// See [`SETTLED_STEPS`].
+pub const SETTLED_SHARE: f64 = 0.4;
 /// Plain QPs in a row found inconsistent after which the elastic QP is
 /// solved directly, [`SKIP_PLAIN`] times before the plain QP is tried
 /// again: in a long elastic run each plain try costs a full QP solve to
@@ -416,6 +428,7 @@ impl Workspace<'_> {
             self.infeasible_steps = 0;
             self.stall = (f64::INFINITY, 0);
             self.flat = (f64::INFINITY, 0);
+            self.settled = (f64::INFINITY, 0);
             return Ok(());
         }
         self.flags.push('e');
@@ -446,6 +459,17 @@ impl Workspace<'_> {
             let why = format!(
                 "over {FLAT_STEPS} elastic steps neither the linearized constraints nor the steps cut the violation by {:.0}%: a stationary point of the violation",
                 100.0 * FLAT_DECREASE
+            );
+            return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
+        }
+        let settled = theta_lin > tol
+            && self.nu >= 1e8
+            && theta_lin >= SETTLED_SHARE * theta
+            && (theta_lin - self.settled.0).abs() <= SETTLED_CHANGE * theta_lin;
+        self.settled = (theta_lin, if settled { self.settled.1 + 1 } else { 0 });
+        if self.settled.1 >= SETTLED_STEPS && !will_restart {
+            let why = format!(
+                "over {SETTLED_STEPS} elastic steps with the penalty at its cap the least violation a step can reach stayed at {theta_lin:.3e}: the linearized constraints cannot be met"
             );
             return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
         }

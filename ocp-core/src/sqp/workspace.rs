@@ -71,6 +71,10 @@ pub(super) struct Workspace<'a> {
     /// that neither their model nor their step cut much (see
     /// [`FLAT_STEPS`](super::elastic::FLAT_STEPS)).
     pub flat: (f64, usize),
+    /// The last elastic QP's linearized violation with the penalty at its
+    /// cap, and how many such steps in a row kept it within
+    /// [`SETTLED_CHANGE`](super::elastic::SETTLED_CHANGE).
+    pub settled: (f64, usize),
     /// (violation, objective) pairs no trial point may be dominated by.
     pub filter: Vec<(f64, f64)>,
     pub restoring: bool,
@@ -217,6 +221,7 @@ impl<'a> Workspace<'a> {
             plain_skipped: 0,
             stall: (f64::INFINITY, 0),
             flat: (f64::INFINITY, 0),
+            settled: (f64::INFINITY, 0),
             filter: vec![],
             restoring: false,
             mu,
