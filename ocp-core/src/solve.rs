@@ -426,8 +426,9 @@ pub fn solve_refined(
                 let again_check = check_mesh(model, &again.trajectory, 100);
                 let again_entry = entry(&again, &again_check, tight, true);
                 // on a mesh the refinement did not finish, the answer to
-                // `tol` can cross where the looser one did not (the car's:
-                // -2.6e-3 against -2e-6); the one that holds better stands
+                // `tol` can cross where the looser one did not (its
+                // iterations exploit the gaps between the nodes); the one
+                // that holds better stands
                 let before = history.last().map_or(f64::NEG_INFINITY, |h| h.min_margin);
                 let crosses = again_entry.min_margin < before.min(0.0) - MARGIN_TOL;
                 history.push(again_entry);

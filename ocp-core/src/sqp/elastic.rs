@@ -39,8 +39,7 @@ pub const FLAT_DECREASE: f64 = 0.05;
 /// to first order at one positive value (within [`SETTLED_CHANGE`],
 /// relative) and at least [`SETTLED_SHARE`] of the violation itself:
 /// `LocallyInfeasible`. The iterates then only close in on that value, a
-/// few percent a step, which the rules above wait out (the AUV with too
-/// short a horizon: 20 iterations from 2.7 down to its 1.15).
+/// few percent a step, which the rules above would wait out.
 pub const SETTLED_STEPS: usize = 5;
 /// See [`SETTLED_STEPS`].
 pub const SETTLED_CHANGE: f64 = 0.01;
@@ -154,8 +153,8 @@ pub(super) fn qp_step(
         // feasibility, and a backend with its own elastic method (the
         // condensed one: rows relaxed, the dynamics met) solves it without
         // the slacks; below it, the slack on every row lets the first
-        // steps from a poor guess leave the dynamics unmet, which from the
-        // AUV's straight line took fewer iterations (docs/benchmarks.md)
+        // steps from a poor guess leave the dynamics unmet, which gets such
+        // solves going in fewer iterations (docs/benchmarks.md)
         let mut pn = p.clone();
         pn.nzval.iter_mut().for_each(|v| *v /= *nu);
         let qn: Vec<f64> = g.iter().map(|v| v / *nu).collect();
