@@ -430,13 +430,12 @@ pub fn solve_refined(
                 // iterations exploit the gaps between the nodes); the one
                 // that holds better stands
                 let before = history.last().map_or(f64::NEG_INFINITY, |h| h.min_margin);
-                let crosses = again_entry.min_margin < before.min(0.0) - MARGIN_TOL;
+                let after = again_entry.min_margin;
                 history.push(again_entry);
-                if crosses {
+                if after < before.min(0.0) - MARGIN_TOL {
                     observer.observe(&Event::MeshNote(&format!(
                         "mesh {number:>2} again: the answer to tol {tight:.0e} is cut between the nodes by {:.3e}, the one to {sol_tol:.0e} by {:.3e}; that one stands",
-                        -history.last().map_or(0.0, |h| h.min_margin),
-                        -before
+                        -after, -before
                     )));
                     return Ok(done(answer(sol, sol_tol), history, outcome));
                 }

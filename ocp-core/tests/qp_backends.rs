@@ -90,28 +90,38 @@ fn infeasible_qp_is_reported() {
     }
 }
 
-#[test]
-fn backends_agree_on_random_qps() {
-    let names = backends();
-    let mut seed = 42u64;
-    let mut rnd = || {
+/// A xorshift generator of numbers in [-1, 1]: random QPs that are the
+/// same on every run.
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
         (seed % 20001) as f64 / 10000.0 - 1.0
-    };
+    }
+}
+
+/// `B'B + 0.1 I` (row-major `n x n`) for a random `B`: a convex Hessian.
+fn convex_hessian(n: usize, rnd: &mut impl FnMut() -> f64) -> Vec<f64> {
+    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+    let mut pd = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
+                + if i == j { 0.1 } else { 0.0 };
+        }
+    }
+    pd
+}
+
+#[test]
+fn backends_agree_on_random_qps() {
+    let names = backends();
+    let mut rnd = uniform(42);
     for trial in 0..20 {
         let n = 6 + trial % 5;
         let m = 4;
-        // P = B'B + 0.1 I (convex)
-        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-        let mut pd = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
-                    + if i == j { 0.1 } else { 0.0 };
-            }
-        }
+        let pd = convex_hessian(n, &mut rnd);
         let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
         let p = dense_to_csc(n, n, &pd, true);
         let a = dense_to_csc(m, n, &ad, false);
@@ -280,13 +290,7 @@ fn interior_point_method_reports_an_infeasible_qp_infeasible() {
 /// Clarabel's answer.
 fn drifting_sequence(solve: &mut dyn FnMut(&QpData) -> Option<ocp_core::qp::QpSolution>) {
     use ocp_core::qp::{ClarabelQp, QpSolver};
-    let mut seed = 7u64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed % 20001) as f64 / 10000.0 - 1.0
-    };
+    let mut rnd = uniform(7);
     let (n, m) = (30, 20);
     let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
     let ad0: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
@@ -472,23 +476,10 @@ fn condensed_alone_solves_known_qps() {
 #[test]
 fn the_condensed_elastic_qp_matches_the_slack_formulation() {
     use ocp_core::qp::{CondensedQp, IpmQp, QpSolver};
-    let mut seed = 7u64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed % 20001) as f64 / 10000.0 - 1.0
-    };
+    let mut rnd = uniform(7);
     for trial in 0..20 {
         let (n, m) = (5 + trial % 4, 5);
-        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-        let mut pd = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
-                    + if i == j { 0.1 } else { 0.0 };
-            }
-        }
+        let pd = convex_hessian(n, &mut rnd);
         let mut ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
         let first: Vec<f64> = ad[..n].to_vec();
         ad[n..2 * n].copy_from_slice(&first);

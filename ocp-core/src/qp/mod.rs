@@ -86,10 +86,15 @@ impl QpData<'_> {
 
     /// Largest violation of the constraints and bounds at `d`.
     pub fn violation(&self, d: &[f64]) -> f64 {
+        self.violation_where(d, |_| true)
+    }
+
+    /// Largest violation of the bounds and of the rows `row` picks at `d`.
+    pub fn violation_where(&self, d: &[f64], row: impl Fn(usize) -> bool) -> f64 {
         let mut ad = vec![0.0; self.m()];
         self.a.mul_add(d, &mut ad);
         let mut v: f64 = 0.0;
-        for i in 0..self.m() {
+        for i in (0..self.m()).filter(|&i| row(i)) {
             v = v.max(self.l[i] - ad[i]).max(ad[i] - self.u[i]);
         }
         for j in 0..self.n() {

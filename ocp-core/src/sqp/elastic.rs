@@ -175,7 +175,7 @@ pub(super) fn qp_step(
             Some(s) => s,
             None => {
                 let el = Elastic::new(&pn, jac, (lo, hi), 1e-8);
-                let mut q = qn.clone();
+                let mut q = qn;
                 q.extend(std::iter::repeat_n(1.0, el.k));
                 let big = 1e3 * (1.0 + theta);
                 let mut lbe = lb.to_vec();

@@ -535,23 +535,29 @@ impl<'a> Resolver<'a> {
         })
     }
 
-    /// The lowered phases' ends and copies by index.
-    fn phase_infos(&mut self, layouts: &[ast::PhaseLayout]) -> Vec<ocp_core::problem::PhaseInfo> {
-        // a number a phase's time declares carries its unit (see
-        // `crate::phases`), so its value is in SI already
-        let end = |r: &mut Self, e: &Expr| match &e.kind {
-            ExprKind::Name(n) => match r.globals.get(&n.name) {
+    /// The static variable `e` names, if it is a name of one (a free end
+    /// of a phase).
+    fn static_named(&self, e: &Expr) -> Option<usize> {
+        match &e.kind {
+            ExprKind::Name(n) => match self.globals.get(&n.name) {
                 Some(Decl {
                     kind: DeclKind::Static,
                     index,
                     ..
-                }) => TimeEnd::Static(*index),
-                _ => TimeEnd::Fixed(
-                    r.lower_const(e, "a phase's end")
-                        .map_or(f64::NAN, |(v, _)| v),
-                ),
+                }) => Some(*index),
+                _ => None,
             },
-            _ => TimeEnd::Fixed(
+            _ => None,
+        }
+    }
+
+    /// The lowered phases' ends and copies by index.
+    fn phase_infos(&mut self, layouts: &[ast::PhaseLayout]) -> Vec<ocp_core::problem::PhaseInfo> {
+        // a number a phase's time declares carries its unit (see
+        // `crate::phases`), so its value is in SI already
+        let end = |r: &mut Self, e: &Expr| match r.static_named(e) {
+            Some(index) => TimeEnd::Static(index),
+            None => TimeEnd::Fixed(
                 r.lower_const(e, "a phase's end")
                     .map_or(f64::NAN, |(v, _)| v),
             ),

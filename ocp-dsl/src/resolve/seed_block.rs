@@ -83,25 +83,18 @@ impl<'a> Resolver<'a> {
             let ends = self.phase_plane_ends(file, k, initial, fin);
             let free_time = [&file.phases[k].start, &file.phases[k].end]
                 .iter()
-                .any(|e| self.is_static_name(e));
+                .any(|e| self.static_named(e).is_some());
             let Some((plane, heading, pso)) =
                 self.seed_block(s, &ends, free_time, Some(&file.phases[k].name))
             else {
                 ok = false;
                 continue;
             };
-            let at = |i: usize, end: bool| {
-                let (a, b) = ends[i];
-                if end {
-                    b
-                } else {
-                    a
-                }
-            };
+            // seed_block refused a plane state free at either end
             legs.push(SeedLeg {
                 phase: k,
-                start: plane.iter().map(|&i| at(i, false).unwrap_or(0.0)).collect(),
-                end: plane.iter().map(|&i| at(i, true).unwrap_or(0.0)).collect(),
+                start: plane.iter().map(|&i| ends[i].0.unwrap_or(0.0)).collect(),
+                end: plane.iter().map(|&i| ends[i].1.unwrap_or(0.0)).collect(),
                 heading_ends: heading.map_or((None, None), |h| ends[h]),
                 plane,
                 heading,
@@ -159,14 +152,6 @@ impl<'a> Resolver<'a> {
             ends[i] = (start, end);
         }
         ends
-    }
-
-    /// Whether `e` names a static variable (a free end of a phase).
-    fn is_static_name(&self, e: &Expr) -> bool {
-        matches!(&e.kind, ExprKind::Name(n) if matches!(
-            self.globals.get(&n.name),
-            Some(Decl { kind: DeclKind::Static, .. })
-        ))
     }
 
     /// One seed block's plane, heading and settings; `ends` gives each

@@ -71,17 +71,6 @@ impl std::fmt::Debug for CondensedQp {
     }
 }
 
-/// The largest violation of `qp`'s bounds and equality rows at `d`.
-fn hard_violation(qp: &QpData, kinds: &[Kind], d: &[f64]) -> f64 {
-    let mut ad = vec![0.0; qp.m()];
-    qp.a.mul_add(d, &mut ad);
-    let rows = (0..qp.m())
-        .filter(|&i| kinds[i] == Kind::Eq)
-        .map(|i| (qp.l[i] - ad[i]).abs());
-    let bounds = (0..qp.n()).map(|j| (qp.lb[j] - d[j]).max(d[j] - qp.ub[j]));
-    rows.chain(bounds).fold(0.0, f64::max)
-}
-
 /// `P d + q + A'y + z`.
 fn residual(qp: &QpData, d: &[f64], y: &[f64], z: &[f64]) -> Vec<f64> {
     let mut r: Vec<f64> = qp.q.iter().zip(z).map(|(a, b)| a + b).collect();
@@ -198,11 +187,9 @@ impl CondensedQp {
         // the elimination's roundoff shows in the stationarity of the
         // basic columns and in the equality rows
         let scale = 1.0 + norm_inf(s.q).max(norm_inf(&y)).max(norm_inf(&z));
-        let violation = if elastic {
-            hard_violation(&s, kinds, &d)
-        } else {
-            s.violation(&d)
-        };
+        // the elastic QP's inequality rows may be violated: its bounds and
+        // equality rows may not
+        let violation = s.violation_where(&d, |i| !elastic || kinds[i] == Kind::Eq);
         if norm_inf(&r) > 1e-7 * scale || violation > 1e3 * tol_p {
             return None;
         }

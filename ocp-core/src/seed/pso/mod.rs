@@ -244,15 +244,18 @@ impl<'a> Swarm<'a> {
         let spec = info.seed.as_ref().ok_or(PsoError::NoSeedBlock)?;
         let leg = Leg::whole(info, spec)?;
         let base = default_guess(model);
-        Self::for_leg(model, settings, leg, base)
+        let defaults_statics = base.statics.clone();
+        Self::for_leg(model, settings, leg, base, defaults_statics)
     }
 
-    /// The swarms of `leg`, the other variables at `base`.
+    /// The swarms of `leg`, the other variables at `base`; `defaults_statics`
+    /// are the default guess's static variables.
     fn for_leg(
         model: &'a dyn OcpModel,
         settings: &PsoSettings,
         leg: Leg,
         base: InitialGuess<'a>,
+        defaults_statics: Vec<f64>,
     ) -> Result<Self, PsoError> {
         let info = model.info();
         let dim = leg.plane.len();
@@ -301,7 +304,6 @@ impl<'a> Swarm<'a> {
                 c
             }
         };
-        let defaults_statics = default_guess(model).statics;
         let (t0, tf0) = base.times(model);
         let range: Vec<f64> = (0..dim).map(|k| hi[k] - lo[k]).collect();
         let scale = range.iter().cloned().fold(0.0, f64::max).max(1e-9);

@@ -190,7 +190,7 @@ pub(super) fn phased_seed<'a>(
             statics: statics.clone(),
             ..default_guess(model)
         };
-        let swarm = Swarm::for_leg(model, &ps, Leg::of_phase(leg), base)?;
+        let swarm = Swarm::for_leg(model, &ps, Leg::of_phase(leg), base, defaults.clone())?;
         let ends = swarm.run_all(started, &timed_out)?;
         let (best, fit) = ends
             .iter()
