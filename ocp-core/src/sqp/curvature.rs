@@ -9,10 +9,11 @@
 
 use super::hessian::HessianAssembly;
 use crate::nlp::{element_storage, EvalError, Nlp};
+use faer::linalg::solvers::ColPivQr;
 use faer::{Mat, Side};
 
 /// Most variables off their bounds for the check: it works on dense
-/// matrices (an SVD of the active Jacobian, an eigendecomposition of the
+/// matrices (a pivoted QR of the active Jacobian, an eigendecomposition of the
 /// reduced Hessian), cubic in this size.
 pub const MAX_FREE: usize = 800;
 
@@ -29,10 +30,11 @@ pub struct NegativeCurvature {
     /// The active constraints: (index, the bound they are held at).
     pub active: Vec<(usize, f64)>,
     free: Vec<usize>,
-    /// The active Jacobian's pseudo-inverse as `V_r S_r^-1 U_r'`.
-    u: Mat<f64>,
-    s: Vec<f64>,
-    v: Mat<f64>,
+    /// The active Jacobian's transpose over the free variables as `A' P =
+    /// Q R` (column pivoting), and its numerical rank: the least-norm
+    /// corrections come from it.
+    qr: Option<ColPivQr<f64>>,
+    rank: usize,
 }
 
 impl NegativeCurvature {
@@ -40,22 +42,57 @@ impl NegativeCurvature {
     /// active constraints' residuals `res` (one per [`Self::active`]) to
     /// first order, with the Jacobian at the checked point.
     pub fn correction(&self, res: &[f64], n: usize) -> Vec<f64> {
-        let r = self.s.len();
-        let coef: Vec<f64> = (0..r)
-            .map(|k| -(0..res.len()).map(|i| self.u[(i, k)] * res[i]).sum::<f64>() / self.s[k])
-            .collect();
         let mut dx = vec![0.0; n];
+        let Some(qr) = &self.qr else {
+            return dx;
+        };
+        // A = P R' Q': R' (Q' dx) = P' (-res), solved on the leading
+        // `rank` rows of the triangle, the rest of Q' dx zero
+        let r = self.rank;
+        let rt = qr.R();
+        let (fwd, _) = qr.P().arrays();
+        let mut y = Mat::<f64>::zeros(qr.Q_basis().nrows(), 1);
+        for i in 0..r {
+            let mut v = -res[fwd[i]];
+            for k in 0..i {
+                v -= rt[(k, i)] * y[(k, 0)];
+            }
+            y[(i, 0)] = v / rt[(i, i)];
+        }
+        apply_q(qr, y.as_mut());
         for (kf, &j) in self.free.iter().enumerate() {
-            dx[j] = (0..r).map(|k| self.v[(kf, k)] * coef[k]).sum();
+            dx[j] = y[(kf, 0)];
         }
         dx
     }
 }
 
+/// `m <- Q m` for the orthogonal factor of `qr`.
+fn apply_q(qr: &ColPivQr<f64>, m: faer::MatMut<'_, f64>) {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::householder;
+    let ncols = m.ncols();
+    let mut mem = MemBuffer::new(
+        householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+            qr.Q_basis().nrows(),
+            qr.Q_coeff().nrows(),
+            ncols,
+        ),
+    );
+    householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        qr.Q_basis(),
+        qr.Q_coeff(),
+        faer::Conj::No,
+        m,
+        faer::Par::Seq,
+        MemStack::new(&mut mem),
+    );
+}
+
 /// A constraint or bound counts as active within this distance (relative).
 const ACTIVE: f64 = 1e-6;
-/// Singular values of the active Jacobian below this fraction of the
-/// largest are taken as zero (dependent active rows).
+/// Diagonal entries of the pivoted QR factor of the active Jacobian below
+/// this fraction of the largest are taken as zero (dependent active rows).
 const RANK_TOL: f64 = 1e-9;
 /// An eigenvalue below `-NEGATIVE * max(1, scale)` is negative curvature.
 pub const NEGATIVE: f64 = 1e-6;
@@ -113,33 +150,29 @@ pub fn negative_curvature(
             a[(row[i], col[j])] += v;
         }
     }
-    // Z: the right singular vectors of the zero singular values; the
-    // others make the pseudo-inverse
-    let (z, u, sv, v) = if ma == 0 {
-        (
-            Mat::<f64>::identity(nf, nf),
-            Mat::zeros(0, 0),
-            vec![],
-            Mat::zeros(nf, 0),
-        )
+    // Z: the trailing columns of Q in A' P = Q R, an orthonormal basis of
+    // the null space (a pivoted QR reveals the rank as an SVD would, at a
+    // fraction of its cost); the leading ones give the least-norm
+    // corrections
+    let (z, qr, rank) = if ma == 0 {
+        (Mat::<f64>::identity(nf, nf), None, 0)
     } else {
-        let Ok(svd) = a.svd() else {
-            return Ok(None);
-        };
-        let s = svd.S().column_vector();
-        let smax = if s.nrows() > 0 { s[0] } else { 0.0 };
-        let rank = (0..s.nrows())
-            .filter(|&k| s[k] > RANK_TOL * smax.max(1.0))
+        let qr = a.transpose().col_piv_qr();
+        let rt = qr.R();
+        let size = nf.min(ma);
+        let rmax = if size > 0 { rt[(0, 0)].abs() } else { 0.0 };
+        let rank = (0..size)
+            .take_while(|&i| rt[(i, i)].abs() > RANK_TOL * rmax.max(1.0))
             .count();
         if rank >= nf {
             return Ok(None);
         }
-        (
-            svd.V().subcols(rank, nf - rank).to_owned(),
-            svd.U().subcols(0, rank).to_owned(),
-            (0..rank).map(|k| s[k]).collect(),
-            svd.V().subcols(0, rank).to_owned(),
-        )
+        let mut z = Mat::<f64>::zeros(nf, nf - rank);
+        for c in 0..nf - rank {
+            z[(rank + c, c)] = 1.0;
+        }
+        apply_q(&qr, z.as_mut());
+        (z, Some(qr), rank)
     };
     let k = z.ncols();
     // H Z: H assembled as the SQP assembles it (no diagonal added), times
@@ -183,9 +216,8 @@ pub fn negative_curvature(
         direction,
         active,
         free,
-        u,
-        s: sv,
-        v,
+        qr,
+        rank,
     }))
 }
 
@@ -230,6 +262,76 @@ mod tests {
         assert!((nc.eigenvalue + 2.0).abs() < 1e-12, "{}", nc.eigenvalue);
         assert!((nc.direction[1].abs() - 1.0).abs() < 1e-12);
         assert!(nc.direction[0].abs() < 1e-12 && nc.direction[2].abs() < 1e-12);
+    }
+
+    /// Two independent equality rows and a third that is twice the first
+    /// (the pivoting takes them in the order 2, 3, 1), with curvature -2
+    /// along x1: the direction is tangent to the rows,
+    /// and a correction of residuals the rows can meet meets them with
+    /// the least norm (orthogonal to the rows' null space, which
+    /// `(0, 1, 0, 0, 0)`, `(1, 0, 0, -1, 0)` and `(0, 0, 1, -1, 1)` span).
+    #[test]
+    fn dependent_rows_keep_the_tangent_space_and_least_norm_corrections() {
+        let rows = [
+            [1.0, 0.0, 1.0, 1.0, 0.0],
+            [0.0, 0.0, 3.0, 0.0, -3.0],
+            [2.0, 0.0, 2.0, 2.0, 0.0],
+        ];
+        let nlp = DenseNlp::new(
+            vec![0.0; 5],
+            (vec![-1.0; 5], vec![1.0; 5]),
+            (vec![0.0; 3], vec![0.0; 3]),
+            Box::new(|x| x[0] * x[0] - x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[4] * x[4]),
+            Box::new(|x, g| {
+                g.copy_from_slice(&[2.0 * x[0], -2.0 * x[1], 2.0 * x[2], 2.0 * x[3], 2.0 * x[4]])
+            }),
+            Box::new(move |x, c| {
+                for (ci, r) in c.iter_mut().zip(&rows) {
+                    *ci = r.iter().zip(x).map(|(a, b)| a * b).sum();
+                }
+            }),
+            Box::new(move |_, j| {
+                for (i, r) in rows.iter().enumerate() {
+                    j[i * 5..(i + 1) * 5].copy_from_slice(r);
+                }
+            }),
+            Box::new(|_, sigma, _, h| {
+                h.iter_mut().for_each(|v| *v = 0.0);
+                for (k, d) in [2.0, -2.0, 2.0, 2.0, 2.0].iter().enumerate() {
+                    h[k * 5 + k] = d * sigma;
+                }
+            }),
+        );
+        let nc = negative_curvature(&nlp, &[0.0; 5], &[0.0; 3])
+            .unwrap()
+            .expect("negative curvature along x1");
+        assert!((nc.eigenvalue + 2.0).abs() < 1e-12, "{}", nc.eigenvalue);
+        assert!(
+            (nc.direction[1].abs() - 1.0).abs() < 1e-12,
+            "{:?}",
+            nc.direction
+        );
+        let res = [1.0, 1.5, 2.0];
+        let dx = nc.correction(&res, 5);
+        for (r, want) in rows.iter().zip(res) {
+            let got: f64 = r.iter().zip(&dx).map(|(a, b)| a * b).sum();
+            assert!(
+                (got + want).abs() < 1e-12,
+                "row gives {got}, wanted {}",
+                -want
+            );
+        }
+        for null in [
+            [0.0, 1.0, 0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0, -1.0, 1.0],
+        ] {
+            let along: f64 = null.iter().zip(&dx).map(|(a, b)| a * b).sum();
+            assert!(
+                along.abs() < 1e-12,
+                "not least-norm: {along} along {null:?}"
+            );
+        }
     }
 
     #[test]
