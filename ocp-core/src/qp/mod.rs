@@ -179,6 +179,11 @@ pub trait QpSolver {
     fn solve_elastic(&mut self, _qp: &QpData) -> Option<QpSolution> {
         None
     }
+    /// The working set of a previous answer that the coming QPs start
+    /// near (a re-plan from a solution): the rows and variables at a side
+    /// (`+1` upper, `-1` lower), by index. A backend that hot-starts takes
+    /// it as the first QP's working set; the others (the default) ignore it.
+    fn hint_working_set(&mut self, _rows: &[(usize, i8)], _vars: &[(usize, i8)]) {}
 }
 
 /// `qp = auto`: the condensed method where the mesh is one interval (its
@@ -220,6 +225,10 @@ impl QpSolver for AutoQp {
 
     fn set_intervals(&mut self, intervals: usize) {
         self.one_interval = intervals == 1;
+    }
+
+    fn hint_working_set(&mut self, rows: &[(usize, i8)], vars: &[(usize, i8)]) {
+        self.condensed.hint_working_set(rows, vars);
     }
 }
 

@@ -1,6 +1,6 @@
 //! The local phase: Newton's step with the exact Hessian on the QP's
 //! active set, tried after full steps once the active set has settled, and
-//! first of all after a Newton step that cut the KKT error tenfold (then
+//! first of all after a Newton step that halved the KKT error (then
 //! no QP is solved that iteration: a QP costs 10-12 factorizations, a
 //! Newton step one).
 
@@ -106,11 +106,11 @@ impl Workspace<'_> {
         Some(((ps, ls, 1.0, f_type), ds))
     }
 
-    /// After an accepted Newton step, when the KKT error fell tenfold, the
+    /// After an accepted Newton step, when the KKT error fell by half, the
     /// next Newton step on the active set that step ended with.
     pub fn newton_first(&mut self, judge: &Judge, k: &Kkt, try_newton: bool) -> Option<NewtonStep> {
         let err = k.pr.max(k.du).max(k.comp);
-        let converging = err <= 0.1 * self.last_err;
+        let converging = err <= 0.5 * self.last_err;
         self.last_err = err;
         // the last Newton step's active set serves this iteration only
         let prev = self.newton_act.take();

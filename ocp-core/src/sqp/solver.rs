@@ -95,6 +95,12 @@ pub(super) fn solve_once(
         Err(stop) => return *stop,
     };
     observer.observe(&Event::SqpStart);
+    // multipliers of a previous answer (a re-plan, a refined mesh, a
+    // solve continued) say its working set: the first QP starts there
+    if lambda0.is_some_and(|l| l.len() == ws.m) {
+        let (rows, vars) = ws.working_set();
+        qp.hint_working_set(&rows, &vars);
+    }
     match iterate(&mut ws, qp) {
         Ok(never) => match never {},
         Err(stop) => *stop,

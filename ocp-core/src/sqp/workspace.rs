@@ -22,6 +22,9 @@ const COLD_MU: f64 = 10.0;
 /// The proximal weight at a start from a previous solve's multipliers.
 const WARM_MU: f64 = 1e-4;
 
+/// Rows or variables at a side: (index, +1 upper or -1 lower).
+pub(super) type Sided = Vec<(usize, i8)>;
+
 /// A stop of the solve: its result, boxed to keep `Result`s small.
 pub(super) type Stop = Box<SqpResult>;
 
@@ -235,6 +238,29 @@ impl<'a> Workspace<'a> {
             newton_act: None,
             last_err: f64::INFINITY,
         })
+    }
+
+    /// The working set the point and the multipliers say, read as a QP
+    /// answer's is: the inequality rows and the variables at a side (to
+    /// 1e-6, relative) with a multiplier of that side's sign or none, as
+    /// (index, side).
+    pub fn working_set(&self) -> (Sided, Sided) {
+        let act = ActiveSet::of_qp(
+            &self.cur.c,
+            &vec![0.0; self.m],
+            (&self.cl, &self.cu),
+            &self.lambda,
+            &self.cur.x,
+            &vec![0.0; self.n],
+            (&self.xl, &self.xu),
+        );
+        let sided = |v: &[i8]| -> Sided {
+            (v.iter().enumerate())
+                .filter(|&(_, &s)| s == 1 || s == -1)
+                .map(|(i, &s)| (i, s))
+                .collect()
+        };
+        (sided(&act.rows), sided(&act.vars))
     }
 
     /// `x` with its objective and constraints.

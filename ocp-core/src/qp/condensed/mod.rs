@@ -49,6 +49,9 @@ pub struct CondensedQp {
     pub fallback: IpmQp,
     /// Counts over this method's own solves (the fallback keeps its own).
     pub stats: QpStats,
+    /// A previous answer's working set for the next QP of a shape not yet
+    /// seen (see [`QpSolver::hint_working_set`]).
+    hint: Vec<(Con, i8)>,
 }
 
 impl Default for CondensedQp {
@@ -58,6 +61,7 @@ impl Default for CondensedQp {
             cache: Vec::new(),
             fallback: IpmQp::default(),
             stats: QpStats::default(),
+            hint: Vec::new(),
         }
     }
 }
@@ -120,6 +124,12 @@ impl CondensedQp {
         if self.cache[slot].skip > 0 {
             self.cache[slot].skip -= 1;
             return None;
+        }
+        // a hint serves the first QP only, and only one with no working
+        // set of its own
+        let hint = std::mem::take(&mut self.hint);
+        if self.cache[slot].last.is_empty() {
+            self.cache[slot].last = hint;
         }
         let sc = Scaling::ruiz(qp);
         let scaled_qp = sc.apply(qp);
@@ -219,6 +229,12 @@ impl QpSolver for CondensedQp {
         let sol = self.solve_in(qp, &kinds, slot, true)?;
         self.stats.solves += 1;
         Some(sol)
+    }
+
+    fn hint_working_set(&mut self, rows: &[(usize, i8)], vars: &[(usize, i8)]) {
+        self.hint = (rows.iter().map(|&(i, s)| (Con::Row(i), s)))
+            .chain(vars.iter().map(|&(j, s)| (Con::Var(j), s)))
+            .collect();
     }
 
     fn stats(&self) -> QpStats {
