@@ -6,7 +6,11 @@ use common::ocp;
 #[test]
 fn every_model_checks() {
     let mut n = 0;
-    for e in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/models")).unwrap() {
+    let dirs = ["/models", "/models/replan"];
+    let entries = dirs
+        .iter()
+        .flat_map(|d| std::fs::read_dir(format!("{}{d}", env!("CARGO_MANIFEST_DIR"))).unwrap());
+    for e in entries {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "ocp") {
             let (code, out, err) = ocp(&["check", p.to_str().unwrap()]);

@@ -564,3 +564,66 @@ fn the_condensed_elastic_qp_matches_the_slack_formulation() {
         );
     }
 }
+
+/// A working set handed to the condensed method as a hint (a re-plan's
+/// first QP) gives the QP's answer without a change of the working set,
+/// where a cold start needs several, and the same answer as that cold
+/// start.
+#[test]
+fn condensed_takes_a_hinted_working_set_as_its_start() {
+    use ocp_core::qp::{CondensedQp, QpSolver};
+    let mut rnd = uniform(11);
+    let (n, m) = (30, 20);
+    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+    let mut pd = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() / n as f64
+                + if i == j { 0.05 } else { 0.0 };
+        }
+    }
+    let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+    let q: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
+    let (p, a) = (
+        dense_to_csc(n, n, &pd, true),
+        dense_to_csc(m, n, &ad, false),
+    );
+    // rows: four equalities, the rest one-sided
+    let l: Vec<f64> = (0..m)
+        .map(|i| if i % 5 == 0 { 0.0 } else { -0.5 })
+        .collect();
+    let u: Vec<f64> = (0..m)
+        .map(|i| if i % 5 == 0 { 0.0 } else { f64::INFINITY })
+        .collect();
+    let (lb, ub) = (vec![-0.3; n], vec![0.3; n]);
+    let data = QpData {
+        p: &p,
+        q: &q,
+        a: &a,
+        l: &l,
+        u: &u,
+        lb: &lb,
+        ub: &ub,
+    };
+    let cold = CondensedQp::default().solve(&data);
+    assert_eq!(cold.status, QpStatus::Solved);
+    assert!(cold.iterations >= 3, "{} changes", cold.iterations);
+    let side = |v: f64| if v > 0.0 { 1 } else { -1 };
+    let rows: Vec<(usize, i8)> = (0..m)
+        .filter(|&i| l[i] < u[i] && cold.y[i] != 0.0)
+        .map(|i| (i, side(cold.y[i])))
+        .collect();
+    let vars: Vec<(usize, i8)> = (0..n)
+        .filter(|&j| cold.z[j] != 0.0)
+        .map(|j| (j, side(cold.z[j])))
+        .collect();
+    let mut hinted = CondensedQp::default();
+    hinted.hint_working_set(&rows, &vars);
+    let warm = hinted.solve(&data);
+    assert_eq!(warm.status, QpStatus::Solved);
+    assert_eq!(warm.iterations, 0, "the hinted set is the answer's");
+    let diff = (cold.d.iter().zip(&warm.d))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(diff < 1e-9, "the hinted answer differs by {diff}");
+}

@@ -1,6 +1,6 @@
 use super::args::{parse_sets, Args};
 use super::log::StderrLog;
-use super::solve::{options, seed_and_solve};
+use super::solve::{options, seed_and_solve, write_output_file};
 use anyhow::{Context, Result};
 use ocp::Guess;
 use ocp_core::OcpModel;
@@ -18,10 +18,13 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// `ocp bench FILE [--repeat R]`: the paper's comparison of initial guesses.
+/// `ocp bench FILE [--repeat R] [--replan SCENE]...`: the paper's
+/// comparison of initial guesses, then each scene re-solved from FILE's
+/// answer.
 pub fn run(args: &mut Args) -> Result<i32> {
     let sets = parse_sets(&args.values("--set")?)?;
     let solver_kv = args.values("--solver")?;
+    let scenes = args.values("--replan")?;
     let repeat: usize = args
         .value("--repeat")?
         .map(|s| s.parse().context("--repeat takes an integer"))
@@ -125,7 +128,85 @@ pub fn run(args: &mut Args) -> Result<i32> {
             red(totals[1])
         );
     }
+    if !scenes.is_empty() {
+        replan(
+            model,
+            &opts,
+            &scenes,
+            (&sets, &solver_kv, nodes),
+            repeat,
+            &quiet,
+        )?;
+    }
     Ok(0)
+}
+
+/// The re-plans: `model` solved from its default guess, its answer
+/// written as a `solution.json`, and each scene (a model file: the same
+/// problem with other data) solved from it, `repeat` times, as
+/// `ocp solve SCENE --guess solution.json` does.
+fn replan(
+    model: &dyn OcpModel,
+    opts: &ocp::Settings,
+    scenes: &[String],
+    (sets, solver_kv, nodes): (&[(String, f64)], &[String], Option<usize>),
+    repeat: usize,
+    quiet: &StderrLog,
+) -> Result<()> {
+    let base = seed_and_solve(model, opts, &Guess::Auto, quiet, false)?;
+    let file = std::env::temp_dir().join(format!("ocp-bench-replan-{}.json", std::process::id()));
+    let path = file.to_string_lossy().to_string();
+    write_output_file(model, &base.run.solution, &path)?;
+    println!(
+        "re-plans from the {} answer (objective {:.10}), median of {repeat} run(s)",
+        base.guess.name(),
+        base.run.solution.objective
+    );
+    println!(
+        "{:<28} {:>16} {:>18} {:>6} {:>9} {:>9} {:>8}",
+        "scene", "objective", "status", "iter", "sqp s", "solve s", "ms/iter"
+    );
+    let guess = Guess::File(file.clone());
+    let result = (|| -> Result<()> {
+        for scene in scenes {
+            let compiled = match ocp_dsl::compile_file(std::path::Path::new(scene), sets) {
+                Ok(c) => c,
+                Err(ocp_dsl::DslError::Invalid { rendered, .. }) => {
+                    anyhow::bail!("re-plan scene {scene} is not a valid model:\n{rendered}")
+                }
+                Err(e) => anyhow::bail!("re-plan scene {scene}: {e}"),
+            };
+            let mut sopts = options(&compiled.model, solver_kv, nodes)?;
+            sopts.candidates = Some(1);
+            let (mut sqp, mut solve, mut it) = (vec![], vec![], vec![]);
+            let (mut obj, mut status) = (f64::NAN, String::new());
+            for _ in 0..repeat.max(1) {
+                let s = seed_and_solve(&compiled.model, &sopts, &guess, quiet, false)?;
+                let sol = &s.run.solution;
+                sqp.push(sol.seconds);
+                solve.push(s.solve_seconds);
+                it.push(s.run.total_iterations() as f64);
+                (obj, status) = (sol.objective, sol.status.to_string());
+            }
+            let name = std::path::Path::new(scene)
+                .file_name()
+                .map_or(scene.clone(), |n| n.to_string_lossy().to_string());
+            let (iters, sqp) = (median(it), median(sqp));
+            println!(
+                "{:<28} {:>16.10} {:>18} {:>6.0} {:>9.3} {:>9.3} {:>8.1}",
+                name,
+                obj,
+                status,
+                iters,
+                sqp,
+                median(solve),
+                1e3 * sqp / iters.max(1.0)
+            );
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_file(&file);
+    result
 }
 
 /// The value of a `# reference: VALUE` line in a model file's header.

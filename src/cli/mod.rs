@@ -70,7 +70,8 @@ commands:
   verify SOLUTION.json MODEL [--samples N] [--json]
         re-run the checks between nodes (dense path constraints, re-simulation,
         ODE error per interval) on a saved solution
-  bench FILE [--repeat R] [--nodes N] [--solver key=value]...
+  bench FILE [--repeat R] [--nodes N] [--solver key=value]... [--replan SCENE.ocp]...
   bench DIR [--solver key=value]...   (every model of DIR against its '# reference:')
-        solve with each guess (linear, spline, pso) R times; print the table of medians
+        solve with each guess (linear, spline, pso) R times; print the table of medians;
+        with --replan, each SCENE (FILE with other data) re-solved R times from FILE's answer
 ";

@@ -270,7 +270,7 @@ pub fn probe_writable(path: &str, what: &str) -> Result<()> {
 
 /// The `output` option's file: `solution.json`'s content for a `.json`
 /// name, else the solution CSV (400 dense samples), written atomically.
-fn write_output_file(model: &dyn OcpModel, sol: &OcpSolution, path: &str) -> Result<()> {
+pub fn write_output_file(model: &dyn OcpModel, sol: &OcpSolution, path: &str) -> Result<()> {
     let d = report::dense(sol, 400);
     let bytes = if path.ends_with(".json") {
         serde_json::to_string_pretty(&report::solution_json(model, sol, &d))?.into_bytes()
