@@ -627,3 +627,86 @@ fn condensed_takes_a_hinted_working_set_as_its_start() {
         .fold(0.0, f64::max);
     assert!(diff < 1e-9, "the hinted answer differs by {diff}");
 }
+
+/// Two QPs with the same matrices and gradient and other row bounds (a
+/// second-order correction's pair): the condensed method eliminates the
+/// equality rows once and answers the second as a fresh solver does; a
+/// QP with another Hessian is eliminated anew.
+#[test]
+fn condensed_reuses_its_elimination_across_bounds() {
+    use ocp_core::qp::{CondensedQp, QpSolver};
+    let mut rnd = uniform(23);
+    let (n, m) = (24, 16);
+    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+    let mut pd = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() / n as f64
+                + if i == j { 0.05 } else { 0.0 };
+        }
+    }
+    let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+    let q: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
+    let (p, a) = (
+        dense_to_csc(n, n, &pd, true),
+        dense_to_csc(m, n, &ad, false),
+    );
+    let bounds = |shift: f64| -> (Vec<f64>, Vec<f64>) {
+        let l = (0..m)
+            .map(|i| if i % 4 == 0 { shift } else { -0.5 + shift })
+            .collect();
+        let u = (0..m)
+            .map(|i| if i % 4 == 0 { shift } else { f64::INFINITY })
+            .collect();
+        (l, u)
+    };
+    let (lb, ub) = (vec![-0.3; n], vec![0.3; n]);
+    let (l1, u1) = bounds(0.0);
+    let (l2, u2) = bounds(0.05);
+    let data = |l: &[f64], u: &[f64], p: &ocp_core::sparse::Csc, solver: &mut CondensedQp| {
+        solver.solve(&QpData {
+            p,
+            q: &q,
+            a: &a,
+            l,
+            u,
+            lb: &lb,
+            ub: &ub,
+        })
+    };
+    let mut reused = CondensedQp::default();
+    let first = data(&l1, &u1, &p, &mut reused);
+    let second = data(&l2, &u2, &p, &mut reused);
+    assert_eq!(reused.stats.factorizations, 1, "one elimination for both");
+    let fresh = data(&l2, &u2, &p, &mut CondensedQp::default());
+    for s in [&first, &second, &fresh] {
+        assert_eq!(s.status, QpStatus::Solved);
+    }
+    let diff = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        diff(&second.d, &fresh.d) < 1e-9,
+        "{}",
+        diff(&second.d, &fresh.d)
+    );
+    assert!(
+        diff(&second.y, &fresh.y) < 1e-8,
+        "{}",
+        diff(&second.y, &fresh.y)
+    );
+    assert!(
+        diff(&first.d, &second.d) > 1e-3,
+        "the bounds moved the answer"
+    );
+    // another Hessian: eliminated again
+    let mut pd2 = pd.clone();
+    pd2[0] += 1.0;
+    let p2 = dense_to_csc(n, n, &pd2, true);
+    let third = data(&l2, &u2, &p2, &mut reused);
+    assert_eq!(third.status, QpStatus::Solved);
+    assert_eq!(reused.stats.factorizations, 2);
+}

@@ -21,6 +21,7 @@ fn p_col_max(p: &Csc, d: &[f64]) -> Vec<f64> {
 
 /// Ruiz equilibration of `[P A'; A 0]`: `P~ = c D P D`, `q~ = c D q`,
 /// `A~ = E A D`, bounds divided by `D`, rows' sides times `E`.
+#[derive(Clone)]
 pub(super) struct Scaling {
     pub(super) d: Vec<f64>,
     pub(super) e: Vec<f64>,

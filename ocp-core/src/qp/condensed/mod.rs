@@ -21,8 +21,9 @@ use super::active_set::{shape_key, Con, Sides};
 use super::kkt::Kind;
 use super::scaling::Scaling;
 use super::{IpmQp, QpData, QpSolution, QpSolver, QpStats, QpStatus};
-use crate::sparse::norm_inf;
+use crate::sparse::{norm_inf, Csc};
 use goldfarb::End;
+use std::sync::Arc;
 
 /// One QP shape and the working set its last QP ended with.
 struct Slot {
@@ -52,6 +53,34 @@ pub struct CondensedQp {
     /// A previous answer's working set for the next QP of a shape not yet
     /// seen (see [`QpSolver::hint_working_set`]).
     hint: Vec<(Con, i8)>,
+    /// The last QP's scaling and elimination, with what they depend on.
+    made: Option<Made>,
+}
+
+/// A QP's scaling and the bound-independent part of its elimination,
+/// kept with the data they were made from: the next QP reuses them when
+/// only its row and variable bounds differ (a second-order correction, an
+/// elastic QP after an inconsistent plain one).
+struct Made {
+    p: Csc,
+    a: Csc,
+    q: Vec<f64>,
+    fixed: Vec<bool>,
+    kinds: Vec<Kind>,
+    sc: Scaling,
+    core: Arc<reduce::Core>,
+}
+
+impl Made {
+    fn fits(&self, qp: &QpData, kinds: &[Kind]) -> bool {
+        let same =
+            |x: &Csc, y: &Csc| x.colptr == y.colptr && x.rowval == y.rowval && x.nzval == y.nzval;
+        same(&self.p, qp.p)
+            && same(&self.a, qp.a)
+            && self.q == qp.q
+            && self.kinds == kinds
+            && (self.fixed.iter().zip(qp.lb.iter().zip(qp.ub))).all(|(&f, (l, u))| f == (l == u))
+    }
 }
 
 impl Default for CondensedQp {
@@ -62,6 +91,7 @@ impl Default for CondensedQp {
             fallback: IpmQp::default(),
             stats: QpStats::default(),
             hint: Vec::new(),
+            made: None,
         }
     }
 }
@@ -131,12 +161,31 @@ impl CondensedQp {
         if self.cache[slot].last.is_empty() {
             self.cache[slot].last = hint;
         }
-        let sc = Scaling::ruiz(qp);
+        let reuse = self.made.as_ref().filter(|m| m.fits(qp, kinds));
+        let (sc, core) = match reuse {
+            Some(m) => (m.sc.clone(), m.core.clone()),
+            None => {
+                self.made = None;
+                let sc = Scaling::ruiz(qp);
+                let scaled_qp = sc.apply(qp);
+                let s = scaled_qp.data();
+                let core = Arc::new(reduce::factor(&s, kinds, s.a.transpose()).ok()?);
+                self.stats.factorizations += 1;
+                self.made = Some(Made {
+                    p: qp.p.clone(),
+                    a: qp.a.clone(),
+                    q: qp.q.to_vec(),
+                    fixed: (qp.lb.iter().zip(qp.ub)).map(|(l, u)| l == u).collect(),
+                    kinds: kinds.to_vec(),
+                    sc: sc.clone(),
+                    core: core.clone(),
+                });
+                (sc, core)
+            }
+        };
         let scaled_qp = sc.apply(qp);
         let s = scaled_qp.data();
-        let at = s.a.transpose();
-        let red = reduce::reduce(&s, kinds, &at).ok()?;
-        self.stats.factorizations += 1;
+        let red = reduce::complete(core, &s);
         let (row_of, var_of) = red.places(n, m);
         let prefer: Vec<_> = (self.cache[slot].last.iter())
             .filter_map(|&(c, side)| red.dense_con(&row_of, &var_of, c).map(|d| (d, side)))

@@ -23,8 +23,11 @@ pub(super) enum Skip {
     Dependent,
 }
 
-/// The elimination of one QP and its dense QP.
-pub(super) struct Reduced {
+/// What the elimination keeps of a QP's matrices, objective and fixed
+/// variables alone: a QP with the same ones and other row or variable
+/// bounds (the second-order correction's, the elastic QP after an
+/// inconsistent plain one) reuses it.
+pub(super) struct Core {
     /// The fixed variables (`lb = ub`), the basic ones and those in `w`.
     pub(super) fixed: Vec<usize>,
     pub(super) basic: Vec<usize>,
@@ -35,10 +38,19 @@ pub(super) struct Reduced {
     ns: NullSpace,
     /// `T`, row-major `n x k`.
     t: Vec<f64>,
-    pub(super) d0: Vec<f64>,
     pub(super) h: Vec<f64>,
+    /// The dense QP's rows: `A T` on the inequality rows, then `T` on the
+    /// basic variables, row-major.
+    c: Vec<f64>,
+    /// `A'`, for the rows' values at `d0`.
+    at: Csc,
+}
+
+/// The elimination of one QP and its dense QP.
+pub(super) struct Reduced {
+    pub(super) core: std::sync::Arc<Core>,
+    pub(super) d0: Vec<f64>,
     pub(super) g: Vec<f64>,
-    pub(super) c: Vec<f64>,
     pub(super) cl: Vec<f64>,
     pub(super) cu: Vec<f64>,
     pub(super) wl: Vec<f64>,
@@ -48,6 +60,14 @@ pub(super) struct Reduced {
 /// Dense work (flops) above which a QP is left to the sparse methods.
 const MAX_WORK: f64 = 4e8;
 
+impl std::ops::Deref for Reduced {
+    type Target = Core;
+
+    fn deref(&self) -> &Core {
+        &self.core
+    }
+}
+
 impl Reduced {
     pub(super) fn k(&self) -> usize {
         self.nonbasic.len()
@@ -56,9 +76,9 @@ impl Reduced {
     pub(super) fn dense(&self) -> DenseQp<'_> {
         DenseQp {
             k: self.k(),
-            h: &self.h,
+            h: &self.core.h,
             g: &self.g,
-            c: &self.c,
+            c: &self.core.c,
             cl: &self.cl,
             cu: &self.cu,
             wl: &self.wl,
@@ -137,9 +157,10 @@ pub(super) enum Place {
     Free(usize),
 }
 
-/// Eliminates `qp`'s equality rows (kinds as given) and builds the dense
-/// QP; `at` is `A'`.
-pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, Skip> {
+/// Eliminates `qp`'s equality rows (kinds as given): the part of the
+/// dense QP that the row and variable bounds do not change, but for which
+/// variables are fixed; `at` is `A'`.
+pub(super) fn factor(qp: &QpData, kinds: &[Kind], at: Csc) -> Result<Core, Skip> {
     let (n, m) = (qp.n(), qp.m());
     let fixed: Vec<usize> = (0..n).filter(|&j| qp.lb[j] == qp.ub[j]).collect();
     let mut free_pos = vec![usize::MAX; n];
@@ -164,34 +185,22 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
     for (r, &i) in eq_rows.iter().enumerate() {
         eq_pos[i] = r;
     }
-    // E' over the free variables, and the right-hand side with the fixed
-    // variables moved over
+    // E' over the free variables
     let mut et = Mat::<f64>::zeros(nf, me);
-    let mut e: Vec<f64> = eq_rows.iter().map(|&i| qp.l[i]).collect();
-    for j in 0..n {
+    for (j, &fp) in free_pos.iter().enumerate() {
+        if fp == usize::MAX {
+            continue;
+        }
         for p in qp.a.colptr[j]..qp.a.colptr[j + 1] {
-            let (i, v) = (qp.a.rowval[p], qp.a.nzval[p]);
-            if eq_pos[i] == usize::MAX {
-                continue;
-            }
-            if free_pos[j] == usize::MAX {
-                e[eq_pos[i]] -= v * qp.lb[j];
-            } else {
-                et[(free_pos[j], eq_pos[i])] += v;
+            let i = qp.a.rowval[p];
+            if eq_pos[i] != usize::MAX {
+                et[(fp, eq_pos[i])] += qp.a.nzval[p];
             }
         }
     }
     let ns = NullSpace::new(et).ok_or(Skip::Dependent)?;
     let basic: Vec<usize> = ns.basic().iter().map(|&p| free[p]).collect();
     let nonbasic: Vec<usize> = ns.nonbasic().iter().map(|&p| free[p]).collect();
-    let y = ns.solve_basic(&e);
-    let mut d0 = vec![0.0; n];
-    for &j in &fixed {
-        d0[j] = qp.lb[j];
-    }
-    for (b, &j) in basic.iter().enumerate() {
-        d0[j] = y[b];
-    }
     // T: the null-space basis over the free variables, zero rows for the
     // fixed ones
     let z = ns.basis();
@@ -199,34 +208,24 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
     for (p, &j) in free.iter().enumerate() {
         t[j * k..(j + 1) * k].copy_from_slice(&z[p * k..(p + 1) * k]);
     }
-    let (h, g) = reduced_objective(qp, &t, &d0, k);
+    let h = reduced_hessian(qp, &t, k);
     // the rows: the inequality rows of A, then the basic variables' bounds
     let mc = ineq_rows.len() + me;
     let mut c = vec![0.0; mc * k];
-    let mut cl = vec![0.0; mc];
-    let mut cu = vec![0.0; mc];
     for (p, &i) in ineq_rows.iter().enumerate() {
         let row = &mut c[p * k..(p + 1) * k];
-        let mut c0 = 0.0;
         for q in at.colptr[i]..at.colptr[i + 1] {
             let (j, v) = (at.rowval[q], at.nzval[q]);
-            c0 += v * d0[j];
             row.iter_mut()
                 .zip(&t[j * k..(j + 1) * k])
                 .for_each(|(a, b)| *a += v * b);
         }
-        cl[p] = qp.l[i] - c0;
-        cu[p] = qp.u[i] - c0;
     }
     for (b, &j) in basic.iter().enumerate() {
         let p = ineq_rows.len() + b;
         c[p * k..(p + 1) * k].copy_from_slice(&t[j * k..(j + 1) * k]);
-        cl[p] = qp.lb[j] - d0[j];
-        cu[p] = qp.ub[j] - d0[j];
     }
-    let wl = nonbasic.iter().map(|&j| qp.lb[j]).collect();
-    let wu = nonbasic.iter().map(|&j| qp.ub[j]).collect();
-    Ok(Reduced {
+    Ok(Core {
         fixed,
         basic,
         nonbasic,
@@ -234,19 +233,71 @@ pub(super) fn reduce(qp: &QpData, kinds: &[Kind], at: &Csc) -> Result<Reduced, S
         ineq_rows,
         ns,
         t,
-        d0,
         h,
-        g,
         c,
+        at,
+    })
+}
+
+/// The dense QP of `qp` on `core` (made from a QP with `qp`'s matrices,
+/// objective and fixed variables): the point `d0` that meets the equality
+/// rows, the gradient and the bounds.
+pub(super) fn complete(core: std::sync::Arc<Core>, qp: &QpData) -> Reduced {
+    let n = qp.n();
+    let k = core.nonbasic.len();
+    // the equality rows' right-hand side with the fixed variables moved over
+    let mut eq_pos = vec![usize::MAX; qp.m()];
+    for (r, &i) in core.eq_rows.iter().enumerate() {
+        eq_pos[i] = r;
+    }
+    let mut e: Vec<f64> = core.eq_rows.iter().map(|&i| qp.l[i]).collect();
+    for &j in &core.fixed {
+        for p in qp.a.colptr[j]..qp.a.colptr[j + 1] {
+            let i = qp.a.rowval[p];
+            if eq_pos[i] != usize::MAX {
+                e[eq_pos[i]] -= qp.a.nzval[p] * qp.lb[j];
+            }
+        }
+    }
+    let y = core.ns.solve_basic(&e);
+    let mut d0 = vec![0.0; n];
+    for &j in &core.fixed {
+        d0[j] = qp.lb[j];
+    }
+    for (b, &j) in core.basic.iter().enumerate() {
+        d0[j] = y[b];
+    }
+    let g = reduced_gradient(qp, &core.t, &d0, k);
+    let mc = core.ineq_rows.len() + core.basic.len();
+    let (mut cl, mut cu) = (vec![0.0; mc], vec![0.0; mc]);
+    for (p, &i) in core.ineq_rows.iter().enumerate() {
+        let at = &core.at;
+        let c0: f64 = (at.colptr[i]..at.colptr[i + 1])
+            .map(|q| at.nzval[q] * d0[at.rowval[q]])
+            .sum();
+        cl[p] = qp.l[i] - c0;
+        cu[p] = qp.u[i] - c0;
+    }
+    for (b, &j) in core.basic.iter().enumerate() {
+        let p = core.ineq_rows.len() + b;
+        cl[p] = qp.lb[j] - d0[j];
+        cu[p] = qp.ub[j] - d0[j];
+    }
+    let wl = core.nonbasic.iter().map(|&j| qp.lb[j]).collect();
+    let wu = core.nonbasic.iter().map(|&j| qp.ub[j]).collect();
+    Reduced {
+        core,
+        d0,
+        g,
         cl,
         cu,
         wl,
         wu,
-    })
+    }
 }
 
-/// `T'PT` (column-major, symmetric) and `T'(P d0 + q)`.
-fn reduced_objective(qp: &QpData, t: &[f64], d0: &[f64], k: usize) -> (Vec<f64>, Vec<f64>) {
+/// `T'PT` (column-major, symmetric).
+fn reduced_hessian(qp: &QpData, t: &[f64], k: usize) -> Vec<f64> {
     let n = qp.n();
     let p = qp.p;
     // P T, row-major, from P's upper triangle
@@ -269,8 +320,13 @@ fn reduced_objective(qp: &QpData, t: &[f64], d0: &[f64], k: usize) -> (Vec<f64>,
             h[c * k + r] = 0.5 * (hm[(r, c)] + hm[(c, r)]);
         }
     }
+    h
+}
+
+/// `T'(P d0 + q)`.
+fn reduced_gradient(qp: &QpData, t: &[f64], d0: &[f64], k: usize) -> Vec<f64> {
     let mut pd = qp.q.to_vec();
-    p.sym_upper_mul_add(d0, &mut pd);
+    qp.p.sym_upper_mul_add(d0, &mut pd);
     let mut g = vec![0.0; k];
     for (j, &v) in pd.iter().enumerate() {
         if v != 0.0 {
@@ -279,7 +335,7 @@ fn reduced_objective(qp: &QpData, t: &[f64], d0: &[f64], k: usize) -> (Vec<f64>,
                 .for_each(|(a, b)| *a += v * b);
         }
     }
-    (h, g)
+    g
 }
 
 /// Row `dst` of `out` plus `v` times row `src` of `t` (both `k` wide).
