@@ -565,6 +565,20 @@ fn the_condensed_elastic_qp_matches_the_slack_formulation() {
     }
 }
 
+/// A random QP's dense positive definite Hessian (row-major), rows and
+/// gradient, from `seed`.
+fn hessian_rows_gradient(
+    seed: u64,
+    n: usize,
+    m: usize,
+) -> (Vec<f64>, ocp_core::sparse::Csc, Vec<f64>) {
+    let mut rnd = uniform(seed);
+    let pd = convex_hessian(n, &mut rnd);
+    let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
+    let q: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
+    (pd, dense_to_csc(m, n, &ad, false), q)
+}
+
 /// A working set handed to the condensed method as a hint (a re-plan's
 /// first QP) gives the QP's answer without a change of the working set,
 /// where a cold start needs several, and the same answer as that cold
@@ -572,22 +586,9 @@ fn the_condensed_elastic_qp_matches_the_slack_formulation() {
 #[test]
 fn condensed_takes_a_hinted_working_set_as_its_start() {
     use ocp_core::qp::{CondensedQp, QpSolver};
-    let mut rnd = uniform(11);
     let (n, m) = (30, 20);
-    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-    let mut pd = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..n {
-            pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() / n as f64
-                + if i == j { 0.05 } else { 0.0 };
-        }
-    }
-    let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
-    let q: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
-    let (p, a) = (
-        dense_to_csc(n, n, &pd, true),
-        dense_to_csc(m, n, &ad, false),
-    );
+    let (pd, a, q) = hessian_rows_gradient(11, n, m);
+    let p = dense_to_csc(n, n, &pd, true);
     // rows: four equalities, the rest one-sided
     let l: Vec<f64> = (0..m)
         .map(|i| if i % 5 == 0 { 0.0 } else { -0.5 })
@@ -635,22 +636,9 @@ fn condensed_takes_a_hinted_working_set_as_its_start() {
 #[test]
 fn condensed_reuses_its_elimination_across_bounds() {
     use ocp_core::qp::{CondensedQp, QpSolver};
-    let mut rnd = uniform(23);
     let (n, m) = (24, 16);
-    let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-    let mut pd = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..n {
-            pd[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() / n as f64
-                + if i == j { 0.05 } else { 0.0 };
-        }
-    }
-    let ad: Vec<f64> = (0..m * n).map(|_| rnd()).collect();
-    let q: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
-    let (p, a) = (
-        dense_to_csc(n, n, &pd, true),
-        dense_to_csc(m, n, &ad, false),
-    );
+    let (pd, a, q) = hessian_rows_gradient(23, n, m);
+    let p = dense_to_csc(n, n, &pd, true);
     let bounds = |shift: f64| -> (Vec<f64>, Vec<f64>) {
         let l = (0..m)
             .map(|i| if i % 4 == 0 { shift } else { -0.5 + shift })
