@@ -65,7 +65,6 @@ struct Made {
     p: Csc,
     a: Csc,
     q: Vec<f64>,
-    fixed: Vec<bool>,
     kinds: Vec<Kind>,
     sc: Scaling,
     core: Arc<reduce::Core>,
@@ -79,7 +78,9 @@ impl Made {
             && same(&self.a, qp.a)
             && self.q == qp.q
             && self.kinds == kinds
-            && (self.fixed.iter().zip(qp.lb.iter().zip(qp.ub))).all(|(&f, (l, u))| f == (l == u))
+            && (0..qp.n())
+                .filter(|&j| qp.lb[j] == qp.ub[j])
+                .eq(self.core.fixed.iter().copied())
     }
 }
 
@@ -161,30 +162,32 @@ impl CondensedQp {
         if self.cache[slot].last.is_empty() {
             self.cache[slot].last = hint;
         }
-        let reuse = self.made.as_ref().filter(|m| m.fits(qp, kinds));
-        let (sc, core) = match reuse {
-            Some(m) => (m.sc.clone(), m.core.clone()),
+        let reuse = (self.made.as_ref())
+            .filter(|m| m.fits(qp, kinds))
+            .map(|m| (m.sc.clone(), m.core.clone()));
+        let sc = match &reuse {
+            Some((sc, _)) => sc.clone(),
+            None => Scaling::ruiz(qp),
+        };
+        let scaled_qp = sc.apply(qp);
+        let s = scaled_qp.data();
+        let core = match reuse {
+            Some((_, core)) => core,
             None => {
                 self.made = None;
-                let sc = Scaling::ruiz(qp);
-                let scaled_qp = sc.apply(qp);
-                let s = scaled_qp.data();
                 let core = Arc::new(reduce::factor(&s, kinds, s.a.transpose()).ok()?);
                 self.stats.factorizations += 1;
                 self.made = Some(Made {
                     p: qp.p.clone(),
                     a: qp.a.clone(),
                     q: qp.q.to_vec(),
-                    fixed: (qp.lb.iter().zip(qp.ub)).map(|(l, u)| l == u).collect(),
                     kinds: kinds.to_vec(),
                     sc: sc.clone(),
                     core: core.clone(),
                 });
-                (sc, core)
+                core
             }
         };
-        let scaled_qp = sc.apply(qp);
-        let s = scaled_qp.data();
         let red = reduce::complete(core, &s);
         let (row_of, var_of) = red.places(n, m);
         let prefer: Vec<_> = (self.cache[slot].last.iter())
