@@ -41,6 +41,13 @@ const BACKOFF: usize = 2;
 /// How many shapes are kept (the SQP's QP, its elastic QP, one more).
 const CACHE: usize = 3;
 
+/// After this many native elastic QPs in a row without an answer, the
+/// next [`ELASTIC_SKIP`] go to the slacks at once (see
+/// [`CondensedQp::elastic_failures`]).
+const ELASTIC_FAILURES: usize = 2;
+/// See [`ELASTIC_FAILURES`].
+const ELASTIC_SKIP: usize = 8;
+
 /// The condensed backend (`qp = condensed`).
 pub struct CondensedQp {
     /// Relative tolerance on the constraints.
@@ -55,6 +62,13 @@ pub struct CondensedQp {
     hint: Vec<(Con, i8)>,
     /// The last QP's scaling and elimination, with what they depend on.
     made: Option<Made>,
+    /// Native elastic QPs in a row that had no answer, and how many to
+    /// hand back at once: where the dynamics cannot be met inside the
+    /// bounds (a horizon too short to arrive), every elastic QP of the run
+    /// needs the slacks on the defects, and finding that out costs about
+    /// as much as the slacked QP itself.
+    elastic_failures: usize,
+    elastic_skip: usize,
 }
 
 /// A QP's scaling and the bound-independent part of its elimination,
@@ -93,6 +107,8 @@ impl Default for CondensedQp {
             stats: QpStats::default(),
             hint: Vec::new(),
             made: None,
+            elastic_failures: 0,
+            elastic_skip: 0,
         }
     }
 }
@@ -276,9 +292,20 @@ impl QpSolver for CondensedQp {
     }
 
     fn solve_elastic(&mut self, qp: &QpData) -> Option<QpSolution> {
+        if self.elastic_skip > 0 {
+            self.elastic_skip -= 1;
+            return None;
+        }
         let kinds = Kind::of(qp);
         let slot = self.slot(shape_key(qp, &kinds));
-        let sol = self.solve_in(qp, &kinds, slot, true)?;
+        let Some(sol) = self.solve_in(qp, &kinds, slot, true) else {
+            self.elastic_failures += 1;
+            if self.elastic_failures >= ELASTIC_FAILURES {
+                self.elastic_skip = ELASTIC_SKIP;
+            }
+            return None;
+        };
+        self.elastic_failures = 0;
         self.stats.solves += 1;
         Some(sol)
     }
@@ -310,5 +337,51 @@ impl QpSolver for CondensedQp {
             self.cache[slot].last = sides.iter().filter(|&(_, s)| s == 1 || s == -1).collect();
         }
         sol
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sparse::Assembler;
+
+    #[test]
+    fn elastic_qps_whose_equalities_fail_in_the_bounds_go_to_the_slacks_for_a_while() {
+        // min (x0^2 + x1^2)/2, x0 + x1 = e (hard), x0 >= 2 (may be
+        // violated), x in [0, 1]^2: no answer with the equality hard for e = 5
+        let mut p = Assembler::new(2, 2, &[(0, 0), (1, 1)]);
+        p.fill(&[1.0, 1.0]);
+        let mut a = Assembler::new(2, 2, &[(0, 0), (0, 1), (1, 0)]);
+        a.fill(&[1.0, 1.0, 1.0]);
+        let (q, lb, ub) = ([0.0; 2], [0.0; 2], [1.0; 2]);
+        let rows = |e: f64| ([e, 2.0], [e, f64::INFINITY]);
+        let mut qp = CondensedQp::default();
+        let mut solve = |e: f64| {
+            let (l, u) = rows(e);
+            qp.solve_elastic(&QpData {
+                p: &p.matrix,
+                q: &q,
+                a: &a.matrix,
+                l: &l,
+                u: &u,
+                lb: &lb,
+                ub: &ub,
+            })
+        };
+        // with e = 1, along the equality the objective's slope 2 x0 - 1 and
+        // the penalty's -1 (a unit of x0 >= 2 met) sum to 2 x0 - 2 < 0
+        // until x0 meets its bound
+        let d = solve(1.0).expect("an elastic answer").d;
+        assert!((d[0] - 1.0).abs() < 1e-8 && d[1].abs() < 1e-8, "{d:?}");
+        for _ in 0..ELASTIC_FAILURES {
+            assert!(solve(5.0).is_none());
+        }
+        for _ in 0..ELASTIC_SKIP {
+            assert!(
+                solve(1.0).is_none(),
+                "handed back unsolved while backing off"
+            );
+        }
+        assert!(solve(1.0).is_some());
     }
 }
