@@ -34,12 +34,15 @@ pub const STALL_DECREASE: f64 = 0.01;
 pub const FLAT_STEPS: usize = 3;
 /// See [`FLAT_STEPS`].
 pub const FLAT_DECREASE: f64 = 0.05;
-/// Elastic steps in a row, with the penalty at its cap (the objective
-/// weighed nothing), whose QPs put the least violation a step can reach
-/// to first order at one positive value (within [`SETTLED_CHANGE`],
-/// relative) and at least [`SETTLED_SHARE`] of the violation itself:
-/// `LocallyInfeasible`. The iterates then only close in on that value, a
-/// few percent a step, which the rules above would wait out.
+/// The elastic penalty's cap: the objective weighed nothing.
+pub const PENALTY_CAP: f64 = 1e8;
+/// Elastic steps in a row, with the penalty at least [`RESTART_PENALTY`],
+/// whose QPs put the least violation a step can reach to first order at
+/// one positive value (within [`SETTLED_CHANGE`], relative) and at least
+/// [`SETTLED_SHARE`] of the violation itself, the last of them with the
+/// penalty at [`PENALTY_CAP`]: `LocallyInfeasible`. The iterates then only
+/// close in on that value, a few percent a step, which the rules above
+/// would wait out.
 pub const SETTLED_STEPS: usize = 5;
 /// See [`SETTLED_STEPS`].
 pub const SETTLED_CHANGE: f64 = 0.01;
@@ -220,12 +223,12 @@ pub(super) fn qp_step(
         // again would only solve the same QP again
         let flat = last_lin.is_some_and(|l| th_lin >= (1.0 - FLAT_DECREASE) * l);
         last_lin = Some(th_lin);
-        let enough = th_lin <= 0.5 * theta || *nu >= 1e8 || flat;
+        let enough = th_lin <= 0.5 * theta || *nu >= PENALTY_CAP || flat;
         found = Some((s1.d, s1.y, true));
         if enough {
             break;
         }
-        *nu = (*nu * 10.0).min(1e8);
+        *nu = (*nu * 10.0).min(PENALTY_CAP);
     }
     found.ok_or_else(|| format!("the {} QP (elastic) found no step", qp.name()))
 }
@@ -431,7 +434,7 @@ impl Workspace<'_> {
             return Ok(());
         }
         self.flags.push('e');
-        if theta > tol && theta - theta_lin <= 1e-8 * theta.max(1.0) && self.nu >= 1e8 {
+        if theta > tol && theta - theta_lin <= 1e-8 * theta.max(1.0) && self.nu >= PENALTY_CAP {
             self.infeasible_steps += 1;
             if self.infeasible_steps >= 3 {
                 let why = "the linearized constraints are inconsistent and no step reduces their violation";
@@ -462,11 +465,17 @@ impl Workspace<'_> {
             return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
         }
         let settled = theta_lin > tol
-            && self.nu >= 1e8
+            && self.nu >= RESTART_PENALTY
             && theta_lin >= SETTLED_SHARE * theta
             && (theta_lin - self.settled.0).abs() <= SETTLED_CHANGE * theta_lin;
         self.settled = (theta_lin, if settled { self.settled.1 + 1 } else { 0 });
-        if self.settled.1 >= SETTLED_STEPS && !will_restart {
+        if self.settled.1 >= SETTLED_STEPS && self.nu < PENALTY_CAP && !will_restart {
+            // settled with the objective still weighed a little: one more
+            // step with it weighed nothing says whether the constraints
+            // could do better, instead of the tenfold rises to the cap
+            self.nu = PENALTY_CAP;
+            self.settled.1 = SETTLED_STEPS - 1;
+        } else if self.settled.1 >= SETTLED_STEPS && !will_restart {
             let why = format!(
                 "over {SETTLED_STEPS} elastic steps with the penalty at its cap the least violation a step can reach stayed at {theta_lin:.3e}: the linearized constraints cannot be met"
             );

@@ -120,7 +120,7 @@ pub(super) fn finish(
 }
 
 /// Names at most this many blocking bounds and constraints.
-const BLOCKING: usize = 6;
+const BLOCKING: usize = 8;
 
 /// The active bounds and satisfied active constraints that hold the
 /// violation up at a stationary point of it: with multipliers `lambda` from
