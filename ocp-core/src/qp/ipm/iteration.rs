@@ -69,6 +69,14 @@ struct Residuals {
     merit: f64,
 }
 
+/// The merit up to which a stalled solve whose best iterate meets the
+/// constraints (to 1e3 times the tolerance) is returned `Inaccurate`: its
+/// optimality residuals within a tenth, relative. Such stalls come from
+/// a nearly degenerate feasible set (a launch from the ground, an
+/// altitude row linearized at the pad), where Clarabel also ends
+/// `Inaccurate`, at ten times the cost, and the SQP's line search judges
+/// the step either way.
+const LOOSE: f64 = 1e8;
 /// Regularization of K's equality block and of its primal diagonal.
 const EPS_EQ: f64 = 1e-8;
 const EPS_PRIMAL: f64 = 1e-11;
@@ -405,8 +413,14 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
     let mut iterations = 0;
     let mut best_pres = f64::INFINITY;
     let mut stall = 0;
-    // the best iterate by `merit`: (merit, d, z, y)
-    let mut best = (f64::INFINITY, d.clone(), z.clone(), y.clone());
+    // the best iterate by `merit`: (merit, d, z, y, primal residual)
+    let mut best = (
+        f64::INFINITY,
+        d.clone(),
+        z.clone(),
+        y.clone(),
+        f64::INFINITY,
+    );
     let mut since_best = 0;
     // the Newton matrix, regularized (factored) and exact (for refinement)
     let (mut k_reg, mut k_exact) = (pat.k.clone(), pat.k.clone());
@@ -425,7 +439,7 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
             since_best += 1;
         }
         if merit < best.0 {
-            best = (merit, d.clone(), z.clone(), y.clone());
+            best = (merit, d.clone(), z.clone(), y.clone(), pres);
         }
         if merit <= 1.0 {
             status = QpStatus::Solved;
@@ -447,7 +461,7 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
         if it == max_iter || since_best >= 8 {
             status = if best.0 <= 1.0 {
                 QpStatus::Solved
-            } else if best.0 <= 1e3 {
+            } else if best.0 <= 1e3 || (best.4 <= 1e3 * tol * (1.0 + bn) && best.0 <= LOOSE) {
                 QpStatus::Inaccurate
             } else if pres > 1e3 * tol * (1.0 + bn) {
                 // stalled far from feasibility, as infeasible QPs do; on a

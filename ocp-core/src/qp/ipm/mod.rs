@@ -18,7 +18,8 @@
 //! Variables with `lb = ub` become equality rows; the QP is equilibrated
 //! (Ruiz) before it is solved. When the iterations stall (the conditioning
 //! of the late iterates limits the accuracy of the directions) the best
-//! iterate is returned, as `Inaccurate` if it is close to the tolerances.
+//! iterate is returned, as `Inaccurate` if it is close to the tolerances
+//! (or meets the constraints and is near optimal to a tenth).
 //! A QP it finds infeasible (the multipliers run away while the primal
 //! residual stalls) is reported so; one it does not settle otherwise
 //! (stalled far from a solution, or a failed factorization) goes to
