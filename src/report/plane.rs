@@ -220,7 +220,7 @@ fn shade_obstacles(
         }
     }
     let x_draw = sol.trajectory.state_at(t_draw);
-    let mut z = point_at(t_draw, &x_draw, &sol.trajectory.control_at(t_draw));
+    let z = point_at(t_draw, &x_draw, &sol.trajectory.control_at(t_draw));
     let snapshot = moving.then(|| (t_draw, x_draw.clone()));
     let headings: Vec<f64> = match heading {
         Some(_) => (0..8)
@@ -233,11 +233,16 @@ fn shade_obstacles(
     let rows = plane_rows(model, ix, iy);
     let n = grid + 1;
     let mut field = vec![0.0; n * n];
-    for gi in 0..n {
-        for gj in 0..n {
-            z[ix] = xr.0 + gi as f64 / grid as f64 * (xr.1 - xr.0);
+    // a column of the grid at a time; the columns go to as many threads as
+    // the machine has cores, since the grid's model evaluations (over
+    // 10^5 with a heading) cost more than the solve of a re-plan
+    let column = |gi: usize, col: &mut [f64]| {
+        let mut z = z.clone();
+        let mut outv = vec![0.0; dims.point_outputs()];
+        z[ix] = xr.0 + gi as f64 / grid as f64 * (xr.1 - xr.0);
+        for (gj, v) in col.iter_mut().enumerate() {
             z[iy] = yr.0 + gj as f64 / grid as f64 * (yr.1 - yr.0);
-            field[gi * n + gj] = headings
+            *v = headings
                 .iter()
                 .map(|&hd| {
                     if let Some(hi) = heading {
@@ -253,7 +258,19 @@ fn shade_obstacles(
                 })
                 .fold(f64::INFINITY, f64::min);
         }
-    }
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let per = n.div_ceil(threads.clamp(1, n));
+    std::thread::scope(|s| {
+        for (k, chunk) in field.chunks_mut(per * n).enumerate() {
+            let column = &column;
+            s.spawn(move || {
+                for (c, col) in chunk.chunks_mut(n).enumerate() {
+                    column(k * per + c, col);
+                }
+            });
+        }
+    });
     let at = |gi: usize, gj: usize| {
         (
             xr.0 + gi as f64 / grid as f64 * (xr.1 - xr.0),
