@@ -19,6 +19,9 @@ use crate::sparse::{norm_inf, Assembler};
 /// The proximal weight on the Hessian's diagonal at a cold start: it
 /// shrinks tenfold with each full step and grows when steps are cut.
 const COLD_MU: f64 = 10.0;
+/// The scaled violation below which (times `constr_tol`) the one in the
+/// user's units is not asked for as well (see [`Workspace::stop_test`]).
+const RESOLVED: f64 = 1e-3;
 /// The proximal weight at a start from a previous solve's multipliers.
 const WARM_MU: f64 = 1e-4;
 
@@ -325,10 +328,15 @@ impl<'a> Workspace<'a> {
     /// `acceptable_iter` iterations in a row, the iteration or time limit.
     pub fn stop_test(&mut self, k: &Kkt, iter: usize) -> Result<(), Stop> {
         let s = self.settings;
+        // the violation in the user's units too, unless the scaled one is
+        // far below the tolerance: the rows are then met as far as the
+        // scaled problem resolves them, and a row of a state of size 6e6
+        // (a launch vehicle's radius in metres) magnifies that roundoff to
+        // 1e-5
         if k.pr <= s.constr_tol
             && k.du <= s.tol
             && k.comp <= s.tol
-            && self.unscaled_violation() <= s.constr_tol
+            && (k.pr <= RESOLVED * s.constr_tol || self.unscaled_violation() <= s.constr_tol)
         {
             return Err(self.stop_here(SqpStatus::Solved));
         }
