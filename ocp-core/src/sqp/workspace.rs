@@ -330,9 +330,9 @@ impl<'a> Workspace<'a> {
         let s = self.settings;
         // the violation in the user's units too, unless the scaled one is
         // far below the tolerance: the rows are then met as far as the
-        // scaled problem resolves them, and a row of a state of size 6e6
-        // (a launch vehicle's radius in metres) magnifies that roundoff to
-        // 1e-5
+        // scaled problem resolves them, and the user's units only magnify
+        // that roundoff by the state's size (a launch vehicle's radius in
+        // metres)
         if k.pr <= s.constr_tol
             && k.du <= s.tol
             && k.comp <= s.tol

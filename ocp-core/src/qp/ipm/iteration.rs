@@ -74,7 +74,7 @@ struct Residuals {
 /// optimality residuals within a tenth, relative. Such stalls come from
 /// a nearly degenerate feasible set (a launch from the ground, an
 /// altitude row linearized at the pad), where Clarabel also ends
-/// `Inaccurate`, at ten times the cost, and the SQP's line search judges
+/// `Inaccurate`, at a far greater cost, and the SQP's line search judges
 /// the step either way.
 const LOOSE: f64 = 1e8;
 /// Regularization of K's equality block and of its primal diagonal.
