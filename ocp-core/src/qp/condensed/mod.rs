@@ -69,6 +69,10 @@ pub struct CondensedQp {
     /// as much as the slacked QP itself.
     elastic_failures: usize,
     elastic_skip: usize,
+    /// The shape of the QPs whose native elastic solves failed: a plain
+    /// QP of that shape with an answer ends the backing off, since its
+    /// linearization is no longer the one that could not be met.
+    elastic_shape: u64,
 }
 
 /// A QP's scaling and the bound-independent part of its elimination,
@@ -109,6 +113,7 @@ impl Default for CondensedQp {
             made: None,
             elastic_failures: 0,
             elastic_skip: 0,
+            elastic_shape: 0,
         }
     }
 }
@@ -297,8 +302,10 @@ impl QpSolver for CondensedQp {
             return None;
         }
         let kinds = Kind::of(qp);
-        let slot = self.slot(shape_key(qp, &kinds));
+        let key = shape_key(qp, &kinds);
+        let slot = self.slot(key);
         let Some(sol) = self.solve_in(qp, &kinds, slot, true) else {
+            self.elastic_shape = key;
             self.elastic_failures += 1;
             if self.elastic_failures >= ELASTIC_FAILURES {
                 self.elastic_skip = ELASTIC_SKIP;
@@ -325,15 +332,30 @@ impl QpSolver for CondensedQp {
     fn solve(&mut self, qp: &QpData) -> QpSolution {
         self.stats.solves += 1;
         let kinds = Kind::of(qp);
-        let slot = self.slot(shape_key(qp, &kinds));
-        if let Some(sol) = self.solve_in(qp, &kinds, slot, false) {
-            return sol;
+        let key = shape_key(qp, &kinds);
+        let slot = self.slot(key);
+        let sol = match self.solve_in(qp, &kinds, slot, false) {
+            Some(sol) => sol,
+            None => {
+                self.stats.fallbacks += 1;
+                self.fallback_solve(qp, &kinds, slot)
+            }
+        };
+        if key == self.elastic_shape && sol.status.usable() {
+            (self.elastic_failures, self.elastic_skip) = (0, 0);
         }
-        self.stats.fallbacks += 1;
+        sol
+    }
+}
+
+impl CondensedQp {
+    /// The interior-point method's answer, whose working set starts the
+    /// next QP of the shape.
+    fn fallback_solve(&mut self, qp: &QpData, kinds: &[Kind], slot: usize) -> QpSolution {
         let sol = self.fallback.solve(qp);
         if sol.status.usable() {
             // the constraints at a bound with a multiplier
-            let sides = Sides::of_solution(qp, &kinds, &sol);
+            let sides = Sides::of_solution(qp, kinds, &sol);
             self.cache[slot].last = sides.iter().filter(|&(_, s)| s == 1 || s == -1).collect();
         }
         sol
@@ -347,18 +369,17 @@ mod tests {
 
     #[test]
     fn elastic_qps_whose_equalities_fail_in_the_bounds_go_to_the_slacks_for_a_while() {
-        // min (x0^2 + x1^2)/2, x0 + x1 = e (hard), x0 >= 2 (may be
+        // min (x0^2 + x1^2)/2, x0 + x1 = e (hard), x0 >= r (may be
         // violated), x in [0, 1]^2: no answer with the equality hard for e = 5
         let mut p = Assembler::new(2, 2, &[(0, 0), (1, 1)]);
         p.fill(&[1.0, 1.0]);
         let mut a = Assembler::new(2, 2, &[(0, 0), (0, 1), (1, 0)]);
         a.fill(&[1.0, 1.0, 1.0]);
         let (q, lb, ub) = ([0.0; 2], [0.0; 2], [1.0; 2]);
-        let rows = |e: f64| ([e, 2.0], [e, f64::INFINITY]);
         let mut qp = CondensedQp::default();
-        let mut solve = |e: f64| {
-            let (l, u) = rows(e);
-            qp.solve_elastic(&QpData {
+        let mut solve = |e: f64, r: f64, elastic: bool| {
+            let (l, u) = ([e, r], [e, f64::INFINITY]);
+            let data = QpData {
                 p: &p.matrix,
                 q: &q,
                 a: &a.matrix,
@@ -366,22 +387,38 @@ mod tests {
                 u: &u,
                 lb: &lb,
                 ub: &ub,
-            })
+            };
+            if elastic {
+                qp.solve_elastic(&data).map(|s| s.d)
+            } else {
+                Some(qp.solve(&data))
+                    .filter(|s| s.status.usable())
+                    .map(|s| s.d)
+            }
         };
-        // with e = 1, along the equality the objective's slope 2 x0 - 1 and
-        // the penalty's -1 (a unit of x0 >= 2 met) sum to 2 x0 - 2 < 0
-        // until x0 meets its bound
-        let d = solve(1.0).expect("an elastic answer").d;
+        // with e = 1 and r = 2, along the equality the objective's slope
+        // 2 x0 - 1 and the penalty's -1 (a unit of x0 >= 2 met) sum to
+        // 2 x0 - 2 < 0 until x0 meets its bound
+        let d = solve(1.0, 2.0, true).expect("an elastic answer");
         assert!((d[0] - 1.0).abs() < 1e-8 && d[1].abs() < 1e-8, "{d:?}");
         for _ in 0..ELASTIC_FAILURES {
-            assert!(solve(5.0).is_none());
+            assert!(solve(5.0, 2.0, true).is_none());
         }
         for _ in 0..ELASTIC_SKIP {
-            assert!(
-                solve(1.0).is_none(),
-                "handed back unsolved while backing off"
-            );
+            let skipped = solve(1.0, 2.0, true);
+            assert!(skipped.is_none(), "handed back unsolved while backing off");
         }
-        assert!(solve(1.0).is_some());
+        assert!(solve(1.0, 2.0, true).is_some());
+        // a plain QP of the shape with an answer (x0 >= 0.2 holds at the
+        // minimizer x0 = x1 = 1/2) ends a backing off at once
+        for _ in 0..ELASTIC_FAILURES {
+            assert!(solve(5.0, 2.0, true).is_none());
+        }
+        let d = solve(1.0, 0.2, false).expect("a plain answer");
+        assert!(
+            (d[0] - 0.5).abs() < 1e-8 && (d[1] - 0.5).abs() < 1e-8,
+            "{d:?}"
+        );
+        assert!(solve(1.0, 2.0, true).is_some());
     }
 }
