@@ -469,17 +469,20 @@ impl Workspace<'_> {
             && theta_lin >= SETTLED_SHARE * theta
             && (theta_lin - self.settled.0).abs() <= SETTLED_CHANGE * theta_lin;
         self.settled = (theta_lin, if settled { self.settled.1 + 1 } else { 0 });
-        if self.settled.1 >= SETTLED_STEPS && self.nu < PENALTY_CAP && !will_restart {
-            // settled with the objective still weighed a little: one more
-            // step with it weighed nothing says whether the constraints
-            // could do better, instead of the tenfold rises to the cap
-            self.nu = PENALTY_CAP;
-            self.settled.1 = SETTLED_STEPS - 1;
-        } else if self.settled.1 >= SETTLED_STEPS && !will_restart {
-            let why = format!(
-                "over {SETTLED_STEPS} elastic steps with the penalty at its cap the least violation a step can reach stayed at {theta_lin:.3e}: the linearized constraints cannot be met"
-            );
-            return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
+        if self.settled.1 >= SETTLED_STEPS && !will_restart {
+            if self.nu < PENALTY_CAP {
+                // settled with the objective still weighed a little: one
+                // more step with it weighed nothing says whether the
+                // constraints could do better, instead of the tenfold rises
+                // to the cap
+                self.nu = PENALTY_CAP;
+                self.settled.1 = SETTLED_STEPS - 1;
+            } else {
+                let why = format!(
+                    "over {SETTLED_STEPS} elastic steps with the penalty at its cap the least violation a step can reach stayed at {theta_lin:.3e}: the linearized constraints cannot be met"
+                );
+                return Err(self.stop_best(SqpStatus::LocallyInfeasible, Some(why)));
+            }
         }
         if self.stall.1 >= STALL_STEPS && theta > tol && !will_restart {
             let why = format!(

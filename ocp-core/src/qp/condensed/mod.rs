@@ -289,6 +289,18 @@ impl CondensedQp {
         sc.unscale(&mut sol);
         Some(sol)
     }
+
+    /// The interior-point method's answer, whose working set starts the
+    /// next QP of the shape.
+    fn fallback_solve(&mut self, qp: &QpData, kinds: &[Kind], slot: usize) -> QpSolution {
+        let sol = self.fallback.solve(qp);
+        if sol.status.usable() {
+            // the constraints at a bound with a multiplier
+            let sides = Sides::of_solution(qp, kinds, &sol);
+            self.cache[slot].last = sides.iter().filter(|&(_, s)| s == 1 || s == -1).collect();
+        }
+        sol
+    }
 }
 
 impl QpSolver for CondensedQp {
@@ -343,20 +355,6 @@ impl QpSolver for CondensedQp {
         };
         if key == self.elastic_shape && sol.status.usable() {
             (self.elastic_failures, self.elastic_skip) = (0, 0);
-        }
-        sol
-    }
-}
-
-impl CondensedQp {
-    /// The interior-point method's answer, whose working set starts the
-    /// next QP of the shape.
-    fn fallback_solve(&mut self, qp: &QpData, kinds: &[Kind], slot: usize) -> QpSolution {
-        let sol = self.fallback.solve(qp);
-        if sol.status.usable() {
-            // the constraints at a bound with a multiplier
-            let sides = Sides::of_solution(qp, kinds, &sol);
-            self.cache[slot].last = sides.iter().filter(|&(_, s)| s == 1 || s == -1).collect();
         }
         sol
     }

@@ -413,6 +413,8 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
     let mut iterations = 0;
     let mut best_pres = f64::INFINITY;
     let mut stall = 0;
+    // a primal residual up to which the constraints count as met
+    let near_feasible = 1e3 * tol * (1.0 + bn);
     // the best iterate by `merit`: (merit, d, z, y, primal residual)
     let mut best = (
         f64::INFINITY,
@@ -452,7 +454,7 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
         } else {
             stall += 1;
         }
-        if pres > 1e3 * tol * (1.0 + bn) && r.zn > 1e10 * (1.0 + qn) && stall >= 5 {
+        if pres > near_feasible && r.zn > 1e10 * (1.0 + qn) && stall >= 5 {
             status = QpStatus::Infeasible;
             break;
         }
@@ -461,9 +463,9 @@ pub(super) fn run(pat: &mut Pattern, qp: &QpData, tol: f64, max_iter: usize) -> 
         if it == max_iter || since_best >= 8 {
             status = if best.0 <= 1.0 {
                 QpStatus::Solved
-            } else if best.0 <= 1e3 || (best.4 <= 1e3 * tol * (1.0 + bn) && best.0 <= LOOSE) {
+            } else if best.0 <= 1e3 || (best.4 <= near_feasible && best.0 <= LOOSE) {
                 QpStatus::Inaccurate
-            } else if pres > 1e3 * tol * (1.0 + bn) {
+            } else if pres > near_feasible {
                 // stalled far from feasibility, as infeasible QPs do; on a
                 // feasible QP the verdict costs an elastic QP, not the answer
                 QpStatus::Infeasible
