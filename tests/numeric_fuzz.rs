@@ -1,12 +1,17 @@
 //! Numbers that are not numbers: every model of `models/` with one numeric
 //! literal replaced by 0, -1, 1e300, 1e-300, (0/0) or (1e9/0) must either
-//! compile or get diagnostics (never the internal-error code E999), and a
+//! compile or get diagnostics (never the internal-error code E999), a
+//! literal beyond the largest double (1e400) must get a diagnostic where
+//! it is written, and a
 //! sample of the mutants that compile must go through a short solve
 //! without a panic: a status, whatever it is, or a setup error.
 
 use ocp::{Guess, Settings, Solver};
 
-const REPLACEMENTS: &[&str] = &["0", "-1", "1e300", "1e-300", "(0/0)", "(1e9/0)"];
+const REPLACEMENTS: &[&str] = &["0", "-1", "1e300", "1e-300", "(0/0)", "(1e9/0)", "1e400"];
+
+/// A literal no double holds: it parses as infinity.
+const TOO_LARGE: &str = "1e400";
 
 /// Byte ranges of the numeric literals of a model, outside comments and strings.
 fn numbers(text: &str) -> Vec<(usize, usize)> {
@@ -80,7 +85,25 @@ fn literals_replaced_by_bad_numbers_give_diagnostics_or_a_status() {
             for r in REPLACEMENTS {
                 let m = format!("{}{r}{}", &text[..a], &text[b..]);
                 count += 1;
-                match ocp::dsl::compile_in("mutant.ocp", &m, &[], std::path::Path::new(dir)) {
+                let out = ocp::dsl::compile_in("mutant.ocp", &m, &[], std::path::Path::new(dir));
+                if *r == TOO_LARGE {
+                    // a diagnostic at the literal (E031, or what the place
+                    // asks, such as a vector's integer size); where a
+                    // number cannot stand (a unit's power) a syntax error
+                    let said = out.as_ref().err().is_some_and(|e| {
+                        let d = e.diagnostics();
+                        d.iter().any(|d| d.code.starts_with('P'))
+                            || d.iter().any(|d| d.primary.span.start == a)
+                    });
+                    assert!(
+                        said,
+                        "{}: '{}' at byte {a} replaced by {r} got no diagnostic there",
+                        f.display(),
+                        &text[a..b]
+                    );
+                    continue;
+                }
+                match out {
                     Ok(c) => compiled.push((f.clone(), a, *r, c.model)),
                     Err(e) => {
                         for d in e.diagnostics() {

@@ -255,7 +255,10 @@ fn not_converted(name: &str) -> Option<&'static str> {
 /// Evaluates a unit annotation to its dimension and the SI value of one of
 /// it (1 for coherent SI units); unknown symbols give E074.
 pub fn eval_unit_scaled(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f64)> {
-    fn go(e: &UnitExpr, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f64)> {
+    // no physical unit needs more; a larger power would only overflow the
+    // exponents' arithmetic when nested
+    const MAX_POWER: i32 = 64;
+    fn go(e: &UnitExpr, diags: &mut Vec<Diagnostic>, span: crate::Span) -> Option<(Dim, f64)> {
         match e {
             UnitExpr::One => Some((Dim::NONE, 1.0)),
             UnitExpr::Name(id) => {
@@ -279,20 +282,25 @@ pub fn eval_unit_scaled(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f
                 None
             }
             UnitExpr::Mul(a, b) => {
-                let ((da, fa), (db, fb)) = (go(a, diags)?, go(b, diags)?);
+                let ((da, fa), (db, fb)) = (go(a, diags, span)?, go(b, diags, span)?);
                 Some((da.times(db), fa * fb))
             }
             UnitExpr::Div(a, b) => {
-                let ((da, fa), (db, fb)) = (go(a, diags)?, go(b, diags)?);
+                let ((da, fa), (db, fb)) = (go(a, diags, span)?, go(b, diags, span)?);
                 Some((da.over(db), fa / fb))
             }
+            UnitExpr::Pow(_, n) if n.abs() > MAX_POWER => {
+                let msg = format!("a unit's power is at most {MAX_POWER}");
+                diags.push(Diagnostic::error("E074", span, msg).with_label("unit"));
+                None
+            }
             UnitExpr::Pow(a, n) => {
-                let (d, f) = go(a, diags)?;
+                let (d, f) = go(a, diags, span)?;
                 Some((d.pow(Ratio::int(i64::from(*n))), f.powi(*n)))
             }
         }
     }
-    go(&u.expr, diags)
+    go(&u.expr, diags, u.span)
 }
 
 #[cfg(test)]

@@ -193,7 +193,15 @@ impl Plan {
             );
         }
         for e in [&t.start, &t.end] {
-            if !simple_end(e) {
+            // the first phase's start is the problem's t0, which the
+            // lowered file holds as a number, not as this expression
+            if number_value(e).is_some_and(|v| !v.is_finite()) {
+                errs.push(Diagnostic::error(
+                    "E031",
+                    e.span,
+                    "the number is larger than the largest one a double holds (about 1.8e308)",
+                ));
+            } else if !simple_end(e) {
                 errs.push(
                     Diagnostic::error(
                         "E100",

@@ -35,6 +35,17 @@ impl<'a> Resolver<'a> {
 
     pub(super) fn lower_kind(&mut self, e: &Expr, ctx: Ctx, sc: &Scope) -> Option<L> {
         match &e.kind {
+            // a literal beyond the largest double parses as infinity; said
+            // here, where it is written, and not as a guess or bound that
+            // is not finite later on
+            ExprKind::Number(v) if !v.is_finite() => {
+                let msg = format!(
+                    "the number {} is larger than the largest one a double holds (about 1.8e308)",
+                    self.snippet(e.span)
+                );
+                self.err("E031", e.span, msg);
+                None
+            }
             ExprKind::Number(v) => Some(L::lit(*v)),
             ExprKind::Name(id) => self.lower_name(id, ctx, sc),
             ExprKind::Unary(op, a) => {
