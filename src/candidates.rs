@@ -17,11 +17,17 @@ use ocp_core::sqp::SqpStatus;
 use ocp_core::verify::verify;
 use ocp_core::OcpModel;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 /// Objectives closer than this (relative) are one optimum reached twice.
 const TIE: f64 = 1e-6;
+
+/// When this many first candidates all end `LocallyInfeasible`, the later
+/// ones are not solved: two starts in different corridors that each end
+/// at a stationary point of the violation say the constraints cannot be
+/// met, and a verdict should not cost every candidate's solve.
+pub const INFEASIBLE_AGREE: usize = 2;
 
 /// How one candidate's solve ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,6 +57,9 @@ pub(crate) struct Contest {
     pub run: RefinedSolution,
     pub candidates: Vec<Candidate>,
     pub qp_stats: QpStats,
+    /// Candidates left unsolved after the first [`INFEASIBLE_AGREE`] ended
+    /// `LocallyInfeasible`.
+    pub skipped: usize,
 }
 
 /// How the candidates are solved and judged.
@@ -67,8 +76,11 @@ pub(crate) struct Contestants {
 /// successful one before a failed one, a verified one before one that is
 /// not, then the best objective (within 1e-6 relative: the earlier seed). Each candidate is
 /// solved alone from its seed, so the choice does not depend on the
-/// number of threads. Only the first seed's solve (the best path) reports
-/// to `observer`.
+/// number of threads; nor does the rule of [`INFEASIBLE_AGREE`], which
+/// counts the first candidates in order (a later one waits for their
+/// outcome once one of them has ended `LocallyInfeasible`, and one solved
+/// meanwhile on a third thread is dropped). Only the first seed's solve
+/// (the best path) reports to `observer`.
 pub(crate) fn contest(
     model: &dyn OcpModel,
     seeds: &[Seed],
@@ -88,21 +100,54 @@ pub(crate) fn contest(
     let next = AtomicUsize::new(0);
     type Outcome = Result<(RefinedSolution, QpStats, f64), Error>;
     let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..seeds.len()).map(|_| None).collect());
+    let decided = Condvar::new();
+    let infeasible = |o: &Option<Outcome>| matches!(o, Some(Ok((run, _, _))) if run.solution.status == SqpStatus::LocallyInfeasible);
+    // whether candidate `i` is to be solved: later candidates wait while
+    // the first ones are undecided and one of them ended infeasible
+    let go_on = |i: usize| -> bool {
+        if i < INFEASIBLE_AGREE {
+            return true;
+        }
+        let Ok(mut r) = results.lock() else {
+            return false;
+        };
+        loop {
+            let first = &r[..INFEASIBLE_AGREE];
+            let verdicts = first.iter().filter(|o| infeasible(o)).count();
+            if verdicts == INFEASIBLE_AGREE {
+                return false;
+            }
+            let pending = first.iter().any(Option::is_none);
+            if verdicts == 0 || !pending {
+                return true;
+            }
+            r = match decided.wait(r) {
+                Ok(r) => r,
+                Err(_) => return false,
+            };
+        }
+    };
     let work = || loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
-        if i >= seeds.len() {
+        if i >= seeds.len() || !go_on(i) {
             break;
         }
         let started = Instant::now();
         let quiet = Silent;
         let obs: &dyn Observer = if i == 0 { observer } else { &quiet };
-        let outcome = qp_solver(backend).and_then(|mut qp| {
-            let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
-            Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
-        });
+        // a solve that panicked must still fill its slot, or a later
+        // candidate waiting on it would wait for ever
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            qp_solver(backend).and_then(|mut qp| {
+                let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
+                Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
+            })
+        }))
+        .unwrap_or(Err(Error::Candidates));
         if let Ok(mut r) = results.lock() {
             r[i] = Some(outcome);
         }
+        decided.notify_all();
     };
     std::thread::scope(|s| {
         for _ in 1..threads {
@@ -110,8 +155,16 @@ pub(crate) fn contest(
         }
         work();
     });
-    let results = results.into_inner().unwrap_or_default();
-    let mut runs = Vec::with_capacity(seeds.len());
+    let mut results = results.into_inner().unwrap_or_default();
+    let agreed =
+        seeds.len() > INFEASIBLE_AGREE && results[..INFEASIBLE_AGREE].iter().all(infeasible);
+    let skipped = if agreed {
+        results.truncate(INFEASIBLE_AGREE);
+        seeds.len() - INFEASIBLE_AGREE
+    } else {
+        0
+    };
+    let mut runs = Vec::with_capacity(results.len());
     for r in results {
         // a thread that died leaves its slot empty: an error, not a candidate less
         runs.push(r.ok_or(Error::Candidates)??);
@@ -193,5 +246,6 @@ pub(crate) fn contest(
         run,
         candidates,
         qp_stats,
+        skipped,
     })
 }

@@ -24,7 +24,7 @@ pub mod report;
 pub mod rust_model;
 mod solver;
 
-pub use candidates::Candidate;
+pub use candidates::{Candidate, INFEASIBLE_AGREE};
 pub use error::Error;
 pub use guess::{Guess, PsoReport};
 pub use ocp_core::observe::{Event, Observer, Silent};

@@ -78,7 +78,7 @@ impl<'o> Solver<'o> {
         let options = SolveOptions::from_settings(&self.settings);
         let solving = Instant::now();
         let check = self.verify.then_some(self.settings.refine.tol);
-        let (run, qp_stats, pso, candidates, chosen) = if seeds.len() > 1 {
+        let (run, qp_stats, pso, candidates, chosen, skipped) = if seeds.len() > 1 {
             let c = contest(
                 model,
                 &seeds,
@@ -101,12 +101,12 @@ impl<'o> Solver<'o> {
                 }
                 None => (c.run, c.qp_stats),
             };
-            (run, stats, pso, c.candidates, Some(c.winner))
+            (run, stats, pso, c.candidates, Some(c.winner), c.skipped)
         } else {
             let seed = seeds.into_iter().next().ok_or(Error::Candidates)?;
             let mut qp = self.qp()?;
             let run = solve_refined(model, &seed.guess, &options, qp.as_mut(), self.observer)?;
-            (run, qp.stats(), seed.pso, Vec::new(), None)
+            (run, qp.stats(), seed.pso, Vec::new(), None, 0)
         };
         let solve_seconds = solving.elapsed().as_secs_f64();
         let verification = self.verify.then(|| {
@@ -136,6 +136,7 @@ impl<'o> Solver<'o> {
             qp_stats,
             candidates,
             chosen,
+            skipped_candidates: skipped,
         })
     }
 
@@ -171,6 +172,9 @@ pub struct Solution {
     pub candidates: Vec<Candidate>,
     /// Which of [`candidates`](Self::candidates) is the answer.
     pub chosen: Option<usize>,
+    /// Candidates not solved because the first ones all ended
+    /// `LocallyInfeasible` (see [`INFEASIBLE_AGREE`](crate::INFEASIBLE_AGREE)).
+    pub skipped_candidates: usize,
     statics: Vec<(String, f64)>,
     states: Vec<String>,
     controls: Vec<String>,

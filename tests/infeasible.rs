@@ -138,3 +138,29 @@ fn a_target_outside_the_state_bounds_is_refused_by_the_checker() {
     assert_eq!(code, 1, "{j}\n{err}");
     assert!(err.contains("E042") && err.contains("x"), "{err}");
 }
+
+/// With a PSO seed and four candidates, `tf` at most 4 s: the first two
+/// candidates end `LocallyInfeasible` and the other two are not solved,
+/// on one thread as on two (the rule counts candidates in order).
+#[test]
+fn two_infeasible_candidates_end_the_contest_whatever_the_threads() {
+    let text = scene(5.0, 4.0, 4.0, 10.0, "").replace(
+        "solver {",
+        "seed pso { plane = (x, y); speed = 1; waypoints = 2; particles = 10; \
+         iterations = 20; candidates = 4; }\nsolver {",
+    );
+    for threads in ["threads=1", "threads=2"] {
+        let dir = scratch_dir(&format!("infeasible-contest-{threads}"));
+        let f = dir.join("contest.ocp");
+        std::fs::write(&f, &text).unwrap();
+        let args = ["solve", f.to_str().unwrap(), "--json", "--quiet"];
+        let (code, out, err) = ocp(&[&args[..], &["--solver", threads]].concat());
+        std::fs::remove_dir_all(&dir).ok();
+        let j: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_default();
+        assert_eq!(code, 3, "{threads}: {j}\n{err}");
+        let c = j["candidates"].as_array().cloned().unwrap_or_default();
+        assert_eq!(c.len(), 2, "{threads}: {j}");
+        assert!(c.iter().all(|c| c["status"] == "LocallyInfeasible"), "{j}");
+        assert_eq!(j["candidates_skipped"], 2, "{threads}: {j}");
+    }
+}

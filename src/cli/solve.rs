@@ -567,6 +567,7 @@ pub fn add_candidates(summary: &str, solution: &Solution) -> String {
             })
         })
         .collect();
+    v["candidates_skipped"] = solution.skipped_candidates.into();
     v.to_string()
 }
 
@@ -587,6 +588,13 @@ fn print_candidates(solution: &Solution) {
         },
         solution.chosen.map_or(0, |c| c + 1)
     );
+    if solution.skipped_candidates > 0 {
+        println!(
+            "          {} more not solved: the first {} ended LocallyInfeasible, which says the constraints cannot be met (--guess linear|spline or --rng N solves another start alone)",
+            solution.skipped_candidates,
+            ocp::INFEASIBLE_AGREE
+        );
+    }
     for (i, c) in solution.candidates.iter().enumerate() {
         let class: Vec<String> = c.class.iter().map(|k| format!("{k:+}")).collect();
         let winding = if classed {
