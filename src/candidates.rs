@@ -97,8 +97,40 @@ pub(crate) fn contest(
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .clamp(1, seeds.len().max(1));
+    let map = model
+        .info()
+        .seed
+        .as_ref()
+        .and_then(|spec| block_map(model, &PsoSettings::from_spec(spec)).ok());
+    // each candidate is judged (verified, classed) on its own thread too
+    let judge = |seed: &Seed, run: &RefinedSolution, seconds: f64| {
+        let sol = &run.solution;
+        let verified = check.filter(|_| sol.status.is_success()).map(|tol| {
+            let mut v = verify(model, &sol.trajectory, 100);
+            v.judge(tol);
+            v.verified
+        });
+        let tr = &sol.trajectory;
+        let class = map
+            .as_ref()
+            .and_then(|m| {
+                class_of_trajectory(model, m, 400, |tau| {
+                    tr.state_at(tr.t0 + tau * (tr.tf - tr.t0))
+                })
+            })
+            .unwrap_or_default();
+        Candidate {
+            seed: seed.name.clone(),
+            class,
+            status: sol.status,
+            objective: sol.objective,
+            iterations: sol.iterations,
+            seconds,
+            verified,
+        }
+    };
     let next = AtomicUsize::new(0);
-    type Outcome = Result<(RefinedSolution, QpStats, f64), Error>;
+    type Outcome = Result<(RefinedSolution, QpStats, Candidate), Error>;
     let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..seeds.len()).map(|_| None).collect());
     let decided = Condvar::new();
     let infeasible = |o: &Option<Outcome>| matches!(o, Some(Ok((run, _, _))) if run.solution.status == SqpStatus::LocallyInfeasible);
@@ -140,7 +172,9 @@ pub(crate) fn contest(
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             qp_solver(backend).and_then(|mut qp| {
                 let run = solve_refined(model, &seeds[i].guess, &first_mesh, qp.as_mut(), obs)?;
-                Ok((run, qp.stats(), started.elapsed().as_secs_f64()))
+                let seconds = started.elapsed().as_secs_f64();
+                let summary = judge(&seeds[i], &run, seconds);
+                Ok((run, qp.stats(), summary))
             })
         }))
         .unwrap_or(Err(Error::Candidates));
@@ -173,41 +207,7 @@ pub(crate) fn contest(
         Sense::Minimize => 1.0,
         Sense::Maximize => -1.0,
     };
-    let map = model
-        .info()
-        .seed
-        .as_ref()
-        .and_then(|spec| block_map(model, &PsoSettings::from_spec(spec)).ok());
-    let candidates: Vec<Candidate> = runs
-        .iter()
-        .zip(seeds)
-        .map(|((run, _, seconds), seed)| {
-            let sol = &run.solution;
-            let verified = check.filter(|_| sol.status.is_success()).map(|tol| {
-                let mut v = verify(model, &sol.trajectory, 100);
-                v.judge(tol);
-                v.verified
-            });
-            let tr = &sol.trajectory;
-            let class = map
-                .as_ref()
-                .and_then(|m| {
-                    class_of_trajectory(model, m, 400, |tau| {
-                        tr.state_at(tr.t0 + tau * (tr.tf - tr.t0))
-                    })
-                })
-                .unwrap_or_default();
-            Candidate {
-                seed: seed.name.clone(),
-                class,
-                status: sol.status,
-                objective: sol.objective,
-                iterations: sol.iterations,
-                seconds: *seconds,
-                verified,
-            }
-        })
-        .collect();
+    let candidates: Vec<Candidate> = runs.iter().map(|(_, _, c)| c.clone()).collect();
     let rank = |c: &Candidate| {
         (
             !c.status.is_success(),
