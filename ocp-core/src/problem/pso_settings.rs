@@ -39,9 +39,9 @@ pub struct PsoSettings {
     pub stall_tol: f64,
     /// Seeds to solve from, side by side, keeping the best answer: the best
     /// path, the straight-line guess, the path with its heading held, the
-    /// clamped cubic, then the best paths of further corridors (default 3;
+    /// clamped cubic, then the best paths of further corridors (default 6;
     /// 1 is the best path alone).
-    #[serde(default = "three")]
+    #[serde(default = "default_candidates")]
     pub candidates: usize,
     /// Threads the swarms run on (`None`: one per core, at most one per
     /// swarm). Each swarm's path depends only on its seed, so the result
@@ -73,12 +73,18 @@ impl Default for PsoSettings {
             stall: 30,
             stall_tol: 1e-3,
             time_limit: None,
-            candidates: 3,
+            candidates: DEFAULT_CANDIDATES,
             threads: None,
         }
     }
 }
 
-fn three() -> usize {
-    3
+fn default_candidates() -> usize {
+    DEFAULT_CANDIDATES
 }
+
+/// Seeds solved side by side by default: the four fixed starts and the two
+/// best further corridors (on the AUV's obstacle fields 22 of 30 answers
+/// within 0.2% of the best of 22 starts, against 17 with 3; see
+/// docs/benchmarks.md).
+pub const DEFAULT_CANDIDATES: usize = 6;
