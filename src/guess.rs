@@ -77,7 +77,8 @@ pub(crate) struct Seed<'a> {
 /// that many, in this order: the best path, the straight-line guess, the
 /// best path with the heading held at its default guess (with a `heading`
 /// in the seed block), the clamped cubic, then the best paths of further
-/// corridors. Different starts end in different local optima: the
+/// corridors (`pso corridor N`) and the other swarms' best paths (`pso
+/// path N`). Different starts end in different local optima: the
 /// straight line and the cubic let the SQP push the path off the
 /// obstacles its own way, which on obstacle fields is as often the best
 /// answer as the swarm's path. A swarm stops at `time_limit` seconds with
@@ -130,9 +131,20 @@ pub(crate) fn make<'a>(
                     });
                 }
                 seeds.push(plain("spline", spline_guess(model)));
-                for (i, c) in corridors.enumerate() {
+                // a path in a class met before is another swarm's best
+                let mut classes = vec![best.class.clone()];
+                let (mut corridor, mut path) = (1, 1);
+                for c in corridors {
+                    let name = if classes.contains(&c.class) {
+                        path += 1;
+                        format!("pso path {path}")
+                    } else {
+                        corridor += 1;
+                        classes.push(c.class.clone());
+                        format!("pso corridor {corridor}")
+                    };
                     seeds.push(Seed {
-                        name: format!("pso corridor {}", i + 2),
+                        name,
                         guess: c.guess,
                         pso: Some(c.report),
                     });

@@ -29,7 +29,8 @@ pub struct PsoSettings {
     pub speed: Option<f64>,
     /// Samples along the path for the fitness (default 64).
     pub samples: usize,
-    /// Independent swarms; the best path of all is taken (default 4).
+    /// Independent swarms; the best path of all is taken, and with several
+    /// candidates the other swarms' bests are candidates too (default 8).
     pub swarms: usize,
     /// A swarm stops after this many iterations without improvement (default 30)...
     pub stall: usize,
@@ -39,8 +40,8 @@ pub struct PsoSettings {
     pub stall_tol: f64,
     /// Seeds to solve from, side by side, keeping the best answer: the best
     /// path, the straight-line guess, the path with its heading held, the
-    /// clamped cubic, then the best paths of further corridors (default 6;
-    /// 1 is the best path alone).
+    /// clamped cubic, then the best paths of further corridors and of the
+    /// other swarms (default 12; 1 is the best path alone).
     #[serde(default = "default_candidates")]
     pub candidates: usize,
     /// Threads the swarms run on (`None`: one per core, at most one per
@@ -69,7 +70,7 @@ impl Default for PsoSettings {
             penalty: 1000.0,
             speed: None,
             samples: 64,
-            swarms: 4,
+            swarms: 8,
             stall: 30,
             stall_tol: 1e-3,
             time_limit: None,
@@ -83,8 +84,8 @@ fn default_candidates() -> usize {
     DEFAULT_CANDIDATES
 }
 
-/// Seeds solved side by side by default: the four fixed starts and the two
-/// best further corridors (on the AUV's obstacle fields 22 of 30 answers
-/// within 0.2% of the best of 22 starts, against 17 with 3; see
-/// docs/benchmarks.md).
-pub const DEFAULT_CANDIDATES: usize = 6;
+/// Seeds solved side by side by default: the four fixed starts, the further
+/// corridors and the other swarms' best paths (on the AUV's obstacle
+/// fields 25 of 30 answers within 0.2% of the best found, against 16 with
+/// six candidates and four swarms; see docs/benchmarks.md).
+pub const DEFAULT_CANDIDATES: usize = 12;

@@ -433,7 +433,7 @@ mod tests {
         let p = &seed.pso;
         assert_eq!((p.waypoints, p.rng, p.speed), (3, 7, Some(2.0)));
         assert_eq!((p.inertia_start, p.inertia_end), (0.8, 0.3));
-        assert_eq!(p.candidates, 6, "the default");
+        assert_eq!(p.candidates, 12, "the default");
     }
 
     #[test]

@@ -724,11 +724,12 @@ pub fn class_of_trajectory(
 /// seed's path by a few percent, not by half.
 const CANDIDATE_SLACK: f64 = 0.5;
 
-/// Runs the swarms for `model`'s seed block and returns the best path in
-/// each of up to `settings.candidates` corridors (distinct classes of
-/// [`BlockMap`]), best first. The first is the best path of all,
-/// the one [`pso_seed`] returns; the others come from every swarm's best
-/// and its particles' bests, in order of fitness.
+/// Runs the swarms for `model`'s seed block and returns up to
+/// `settings.candidates` paths, best first: the best path of all (the one
+/// [`pso_seed`] returns), the best path of each further corridor
+/// (distinct classes of [`BlockMap`], from every swarm's best and its
+/// particles' bests in order of fitness), then the other swarms' best
+/// paths in order of fitness.
 pub fn pso_candidates<'a>(
     model: &'a dyn OcpModel,
     settings: &PsoSettings,
@@ -771,6 +772,20 @@ pub fn pso_candidates<'a>(
             }
             let class = class_of(&c.0);
             if chosen.iter().all(|(_, k)| *k != class) {
+                chosen.push((c, class));
+            }
+        }
+        // then the other swarms' best paths, whatever their corridor: within
+        // one corridor the answers still differ by how the vehicle turns,
+        // and each swarm's best leads the SQP to its own local optimum
+        let mut bests: Vec<&(Vec<f64>, Fitness)> = ends.iter().map(|e| &e.best).collect();
+        bests.sort_by(|a, b| a.1 .0.total_cmp(&b.1 .0));
+        for c in bests {
+            if chosen.len() >= settings.candidates {
+                break;
+            }
+            if chosen.iter().all(|(k, _)| !std::ptr::eq(*k, c)) {
+                let class = class_of(&c.0);
                 chosen.push((c, class));
             }
         }
