@@ -129,31 +129,27 @@ pub fn run(args: &mut Args) -> Result<i32> {
         );
     }
     if !scenes.is_empty() {
-        replan(
-            model,
-            &opts,
-            &scenes,
-            (&sets, &solver_kv, nodes),
-            repeat,
-            &quiet,
-        )?;
+        replan(model, &scenes, (&sets, &solver_kv, nodes), repeat, &quiet)?;
     }
     Ok(0)
 }
 
-/// The re-plans: `model` solved from its default guess, its answer
+/// The re-plans: `model` solved as `ocp solve` does (its default guess and
+/// candidates), its answer
 /// written as a `solution.json`, and each scene (a model file: the same
 /// problem with other data) solved from it, `repeat` times, as
 /// `ocp solve SCENE --guess solution.json` does.
 fn replan(
     model: &dyn OcpModel,
-    opts: &ocp::Settings,
     scenes: &[String],
     (sets, solver_kv, nodes): (&[(String, f64)], &[String], Option<usize>),
     repeat: usize,
     quiet: &StderrLog,
 ) -> Result<()> {
-    let base = seed_and_solve(model, opts, &Guess::Auto, quiet, false)?;
+    // a re-plan starts from the answer a plain `ocp solve` gives, with the
+    // model's own candidates, not from the guess rows' single start
+    let base_opts = options(model, solver_kv, nodes)?;
+    let base = seed_and_solve(model, &base_opts, &Guess::Auto, quiet, false)?;
     let file = std::env::temp_dir().join(format!("ocp-bench-replan-{}.json", std::process::id()));
     let path = file.to_string_lossy().to_string();
     write_output_file(model, &base.run.solution, &path)?;
