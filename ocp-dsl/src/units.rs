@@ -257,7 +257,7 @@ fn not_converted(name: &str) -> Option<&'static str> {
 pub fn eval_unit_scaled(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f64)> {
     // no physical unit needs more; a larger power would only overflow the
     // exponents' arithmetic when nested
-    const MAX_POWER: i32 = 64;
+    const MAX_POWER: u32 = 64;
     fn go(e: &UnitExpr, diags: &mut Vec<Diagnostic>, span: crate::Span) -> Option<(Dim, f64)> {
         match e {
             UnitExpr::One => Some((Dim::NONE, 1.0)),
@@ -289,7 +289,7 @@ pub fn eval_unit_scaled(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f
                 let ((da, fa), (db, fb)) = (go(a, diags, span)?, go(b, diags, span)?);
                 Some((da.over(db), fa / fb))
             }
-            UnitExpr::Pow(_, n) if n.abs() > MAX_POWER => {
+            UnitExpr::Pow(_, n) if n.unsigned_abs() > MAX_POWER => {
                 let msg = format!("a unit's power is at most {MAX_POWER}");
                 diags.push(Diagnostic::error("E074", span, msg).with_label("unit"));
                 None
@@ -306,6 +306,28 @@ pub fn eval_unit_scaled(u: &Unit, diags: &mut Vec<Diagnostic>) -> Option<(Dim, f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_power_beyond_any_unit_is_an_error_even_at_the_integers_end() {
+        let name = crate::ast::Ident {
+            name: "m".into(),
+            span: crate::Span::default(),
+        };
+        for n in [i32::MIN, -65, 65, i32::MAX] {
+            let u = Unit {
+                expr: UnitExpr::Pow(Box::new(UnitExpr::Name(name.clone())), n),
+                span: crate::Span::default(),
+            };
+            let mut diags = Vec::new();
+            assert!(eval_unit_scaled(&u, &mut diags).is_none(), "{n}");
+            assert_eq!(diags[0].code, "E074", "{n}");
+        }
+        let u = Unit {
+            expr: UnitExpr::Pow(Box::new(UnitExpr::Name(name)), -64),
+            span: crate::Span::default(),
+        };
+        assert!(eval_unit_scaled(&u, &mut Vec::new()).is_some());
+    }
 
     #[test]
     fn display_and_algebra() {
