@@ -236,6 +236,14 @@ impl SourceFile {
     }
 }
 
+/// E031 for a number literal that no double holds (it parsed as
+/// infinity), quoting it as `written` where the caller has the text.
+pub fn too_large_number(span: Span, written: Option<&str>) -> Diagnostic {
+    let number = written.map_or("number".to_string(), |w| format!("number {w}"));
+    let msg = format!("the {number} is larger than the largest one a double holds (about 1.8e308)");
+    Diagnostic::error("E031", span, msg)
+}
+
 /// Levenshtein distance, for "did you mean" suggestions.
 pub fn edit_distance(a: &str, b: &str) -> usize {
     let a: Vec<char> = a.chars().collect();

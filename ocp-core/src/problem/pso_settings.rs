@@ -85,7 +85,8 @@ fn default_candidates() -> usize {
 }
 
 /// Seeds solved side by side by default: the four fixed starts, the further
-/// corridors and the other swarms' best paths (on the AUV's obstacle
-/// fields 25 of 30 answers within 0.2% of the best found, against 16 with
-/// six candidates and four swarms; see docs/benchmarks.md).
+/// corridors and the other swarms' best paths. Inside one corridor the
+/// answers still differ by how the vehicle turns, so the swarms' paths
+/// find better answers where more corridors alone do not (the figures are
+/// in docs/benchmarks.md).
 pub const DEFAULT_CANDIDATES: usize = 12;

@@ -15,7 +15,7 @@
 mod rename;
 
 use crate::ast::*;
-use crate::diagnostics::Diagnostic;
+use crate::diagnostics::{too_large_number, Diagnostic};
 use rename::*;
 use std::collections::{HashMap, HashSet};
 
@@ -196,11 +196,7 @@ impl Plan {
             // the first phase's start is the problem's t0, which the
             // lowered file holds as a number, not as this expression
             if number_value(e).is_some_and(|v| !v.is_finite()) {
-                errs.push(Diagnostic::error(
-                    "E031",
-                    e.span,
-                    "the number is larger than the largest one a double holds (about 1.8e308)",
-                ));
+                errs.push(too_large_number(e.span, None));
             } else if !simple_end(e) {
                 errs.push(
                     Diagnostic::error(

@@ -1,6 +1,7 @@
 //! Lowering of expressions: operators, powers, conditions and their unit checks.
 
 use super::*;
+use crate::diagnostics::too_large_number;
 
 impl<'a> Resolver<'a> {
     pub(super) fn lower(&mut self, e: &Expr, ctx: Ctx, sc: &Scope) -> Option<L> {
@@ -39,11 +40,8 @@ impl<'a> Resolver<'a> {
             // here, where it is written, and not as a guess or bound that
             // is not finite later on
             ExprKind::Number(v) if !v.is_finite() => {
-                let msg = format!(
-                    "the number {} is larger than the largest one a double holds (about 1.8e308)",
-                    self.snippet(e.span)
-                );
-                self.err("E031", e.span, msg);
+                let written = self.snippet(e.span);
+                self.diags.push(too_large_number(e.span, Some(&written)));
                 None
             }
             ExprKind::Number(v) => Some(L::lit(*v)),
