@@ -1,8 +1,6 @@
 //! Compressed sparse column matrices with a fixed pattern whose values are
 //! refilled in place from triplet lists.
 
-use std::collections::HashMap;
-
 /// The largest absolute entry of `v` (0 for an empty one; NaN is ignored,
 /// as `f64::max` does).
 pub fn norm_inf(v: &[f64]) -> f64 {
@@ -138,27 +136,38 @@ pub struct Assembler {
 impl Assembler {
     /// The pattern of `entries` (repeats allowed) in an `nrows x ncols` matrix.
     pub fn new(nrows: usize, ncols: usize, entries: &[(usize, usize)]) -> Assembler {
-        let mut uniq: Vec<(usize, usize)> = entries.to_vec();
-        uniq.sort_unstable_by_key(|&(r, c)| (c, r));
-        uniq.dedup();
-        let pos: HashMap<(usize, usize), usize> =
-            uniq.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        // the entries sorted by column then row (their order, not a hash
+        // map: a Jacobian has tens of thousands of entries and every solve
+        // and mesh builds its patterns again), each repeat given the slot
+        // of the first of its run
+        let mut order: Vec<usize> = (0..entries.len()).collect();
+        order.sort_unstable_by_key(|&k| (entries[k].1, entries[k].0));
+        let mut slot = vec![0; entries.len()];
+        let mut rowval = Vec::with_capacity(entries.len());
         let mut colptr = vec![0; ncols + 1];
-        for &(_, c) in &uniq {
-            colptr[c + 1] += 1;
+        let mut last = None;
+        for &k in &order {
+            let (r, c) = entries[k];
+            if last != Some((r, c)) {
+                rowval.push(r);
+                colptr[c + 1] += 1;
+                last = Some((r, c));
+            }
+            slot[k] = rowval.len() - 1;
         }
         for c in 0..ncols {
             colptr[c + 1] += colptr[c];
         }
+        let nnz = rowval.len();
         Assembler {
             matrix: Csc {
                 nrows,
                 ncols,
                 colptr,
-                rowval: uniq.iter().map(|&(r, _)| r).collect(),
-                nzval: vec![0.0; uniq.len()],
+                rowval,
+                nzval: vec![0.0; nnz],
             },
-            slot: entries.iter().map(|p| pos[p]).collect(),
+            slot,
         }
     }
 
