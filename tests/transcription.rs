@@ -297,7 +297,7 @@ fn multipliers_mapped_onto_the_same_mesh_come_back() {
     // interval's end (linear between the nodes on either side: the
     // brachistochrone's costates are smooth)
     use ocp::core::observe::Silent;
-    use ocp::core::sqp::{solve_from, SqpSettings};
+    use ocp::core::sqp::{solve_from, SqpSettings, Start};
     let m = model("brachistochrone.ocp");
     let mut gpm = Gpm::try_new(&m, Mesh::uniform(3, 12), &GpmSettings::default()).unwrap();
     let x0 = gpm.initial_point(&default_guess(&m)).unwrap();
@@ -306,7 +306,7 @@ fn multipliers_mapped_onto_the_same_mesh_come_back() {
     let r = solve_from(
         &gpm,
         &x0,
-        None,
+        Start::Estimated,
         &SqpSettings::default(),
         qp.as_mut(),
         &Silent,

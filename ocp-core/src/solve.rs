@@ -129,13 +129,22 @@ fn solve_warm<'m>(
     if let Some((controls, eps)) = proximal {
         gpm.set_proximal(controls, eps, &x0);
     }
-    let lambda0 = previous
+    // a previous mesh's multipliers mapped onto this one, else those of a
+    // guess solved on this very mesh (a re-plan, a solve continued)
+    let given = match previous
         .filter(|(g, s)| s.sqp.lambda.len() == g.layout.m && s.sqp.x.len() == g.layout.n)
-        .map(|(g, s)| gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0))
-        .or_else(|| warm_multipliers(&gpm, guess))
-        .filter(|l| l.iter().all(|v| v.is_finite()));
+    {
+        Some((g, s)) => Some((gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0), false)),
+        None => warm_multipliers(&gpm, guess).map(|l| (l, true)),
+    }
+    .filter(|(l, _)| l.iter().all(|v| v.is_finite()));
+    let start = match &given {
+        None => sqp::Start::Estimated,
+        Some((l, false)) => sqp::Start::Near(l),
+        Some((l, true)) => sqp::Start::Answer(l),
+    };
     qp.set_intervals(gpm.mesh.intervals.len());
-    let r = sqp::solve_from(&gpm, &x0, lambda0.as_deref(), &options.sqp, qp, observer);
+    let r = sqp::solve_from(&gpm, &x0, start, &options.sqp, qp, observer);
     let sol = solution_of(&gpm, r);
     Ok((gpm, sol))
 }
@@ -633,7 +642,7 @@ fn solve_again(
     let r = sqp::solve_from(
         gpm,
         &sol.sqp.x,
-        Some(&sol.sqp.lambda),
+        sqp::Start::Answer(&sol.sqp.lambda),
         settings,
         qp,
         observer,

@@ -3,7 +3,7 @@
 
 use super::log::Log;
 use super::result::SqpResult;
-use super::solver::{solve_once, violation};
+use super::solver::{solve_once, violation, Start};
 use super::workspace::{Stop, Workspace};
 use super::{SqpSettings, SqpStatus};
 use crate::nlp::Nlp;
@@ -239,7 +239,7 @@ pub(super) fn qp_step(
 pub(super) fn restart_if_elastic(
     nlp: &dyn Nlp,
     x0: &[f64],
-    lambda0: Option<&[f64]>,
+    lambda0: Start<'_>,
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
     log: &Log,
@@ -303,6 +303,9 @@ impl Workspace<'_> {
         let hi: Vec<f64> = (0..m).map(|i| self.cu[i] - self.cur.c[i]).collect();
         let mut message = String::new();
         let mut found = given;
+        if found.is_none() {
+            self.convexified_hessian();
+        }
         let mut bound = self.settings.initial_step_bound;
         // the restoration's elastic QP weighs the objective next to nothing
         let mut nu_restore = 1e6;

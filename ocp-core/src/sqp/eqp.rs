@@ -102,8 +102,10 @@ impl ActiveSet {
     }
 }
 
-/// The Newton step on the active set: (d, lambda) with lambda over all rows
-/// (zero for inactive ones). `Err(true)` when the active set should change
+/// The Newton step on the active set: (d, lambda, positive) with lambda
+/// over all rows (zero for inactive ones) and `positive` true when the
+/// Hessian was found positive definite on the null space of the active
+/// rows and bounds. `Err(true)` when the active set should change
 /// (a multiplier of the wrong sign: the constraint leaves it; an inactive
 /// linearized constraint or bound violated: it joins it), and `active` has
 /// been changed so; `Err(false)` when the KKT matrix is singular or the step
@@ -118,7 +120,7 @@ pub fn newton_step(
     x: &[f64],
     (xl, xu): (&[f64], &[f64]),
     active: &mut ActiveSet,
-) -> Result<(Vec<f64>, Vec<f64>), bool> {
+) -> Result<(Vec<f64>, Vec<f64>, bool), bool> {
     let (n, m) = (g.len(), c.len());
     // variables at an active bound move exactly onto it: their columns go
     // to the right-hand side, and the system is over the free ones only
@@ -178,7 +180,7 @@ pub fn newton_step(
         rhs.push(target - c[i] - jd[i]);
     }
     let jf = jac.select_columns(&free);
-    let sol = solve_kkt(h, &jf, &rows, 1e-14, &rhs).ok_or(false)?;
+    let (sol, positive) = solve_kkt(h, &jf, &rows, 1e-14, &rhs).ok_or(false)?;
     for (k, &j) in free.iter().enumerate() {
         d[j] = sol[k];
     }
@@ -247,7 +249,7 @@ pub fn newton_step(
     if changed {
         return Err(true);
     }
-    Ok((d, lambda))
+    Ok((d, lambda, positive))
 }
 
 /// Least-squares multipliers of the equality rows at the start:
@@ -271,7 +273,7 @@ pub fn least_squares_multipliers(
     let identity = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
     let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
     rhs.resize(n + rows.len(), 0.0);
-    let Some(sol) = solve_kkt(identity, jac, &rows, 1e-12, &rhs) else {
+    let Some((sol, _)) = solve_kkt(identity, jac, &rows, 1e-12, &rhs) else {
         return lambda;
     };
     let est = &sol[n..];
@@ -301,7 +303,9 @@ const PIVOTED_MAX_DIM: usize = 1500;
 /// multi-interval systems are sparser than this.
 const DENSE_SHARE: f64 = 0.05;
 
-/// Solves `[H A'; A -eps I] [d; y] = rhs`, where `h` holds the triplets of
+/// Solves `[H A'; A -eps I] [d; y] = rhs`, and says whether the system's
+/// reduced Hessian was found positive definite (only the null-space method
+/// finds out; the others say false), where `h` holds the triplets of
 /// `H` (both triangles, over the `n` unknowns) and `A` stacks the Jacobian
 /// rows `rows`: by [`solve_ldl`] (sparse, no pivoting), else (up to
 /// [`PIVOTED_MAX_DIM`]) by faer's sparse LU; a system with more than
@@ -317,14 +321,14 @@ fn solve_kkt(
     rows: &[usize],
     eps: f64,
     rhs: &[f64],
-) -> Option<Vec<f64>> {
+) -> Option<(Vec<f64>, bool)> {
     let n = jac.ncols;
     let na = rows.len();
     let dim = n + na;
     // every variable at a bound and no active row: nothing to solve (QDLDL
     // indexes its first pivot unchecked, so an empty matrix would panic)
     if dim == 0 {
-        return Some(Vec::new());
+        return Some((Vec::new(), true));
     }
     let mut slot = vec![usize::MAX; jac.nrows];
     for (k, &i) in rows.iter().enumerate() {
@@ -349,11 +353,11 @@ fn solve_kkt(
             return Some(x);
         }
         if let Some(x) = solve_dense(&h, dim, rhs) {
-            return Some(x);
+            return Some((x, false));
         }
     }
     if let Some(x) = solve_ldl(&h, dim, n, rhs) {
-        return Some(x);
+        return Some((x, false));
     }
     // a pivoted factorization of a large system costs seconds (the sparse
     // LU's column ordering fills them badly, the dense one is cubic), and
@@ -367,25 +371,25 @@ fn solve_kkt(
     let b = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
     let sol = lu.solve(&b);
     let out: Vec<f64> = (0..dim).map(|i| sol[(i, 0)]).collect();
-    out.iter().all(|v| v.is_finite()).then_some(out)
+    out.iter().all(|v| v.is_finite()).then_some((out, false))
 }
 
 /// The dense KKT system `[H A'; A -eps I] [d; y] = [r1; r2]` (`h` its
 /// triplets) by the null
 /// space of its rows: `d = d0 + Z w` with `A d0 = r2`, `Z'HZ w = -Z'(H d0 -
-/// r1)` by Bunch-Kaufman, and `y` from the basic columns of `H d + A'y =
-/// r1` (`eps`, tiny, only enters the check). The dense work is an LU of
-/// `A'` and a factorization of `n - na` unknowns (few when many
-/// constraints are active) instead of one of `n + na`. None when the rows
-/// are dependent or the residual is above 1e-9 relative to the right-hand
-/// side.
+/// r1)` by Cholesky or Bunch-Kaufman, and `y` from the basic columns of `H
+/// d + A'y = r1` (`eps`, tiny, only enters the check). The dense work is an
+/// LU of `A'` and a factorization of `n - na` unknowns (few when many
+/// constraints are active) instead of one of `n + na`. Also says whether
+/// `Z'HZ` is positive definite. None when the rows are dependent or the
+/// residual is above 1e-9 relative to the right-hand side.
 fn solve_nullspace(
     h: &[Triplet<usize, usize, f64>],
     jac: &Csc,
     rows: &[usize],
     eps: f64,
     rhs: &[f64],
-) -> Option<Vec<f64>> {
+) -> Option<(Vec<f64>, bool)> {
     use crate::nullspace::NullSpace;
     let (n, na) = (jac.ncols, rows.len());
     let mut slot = vec![usize::MAX; jac.nrows];
@@ -433,7 +437,13 @@ fn solve_nullspace(
             .map(|j| t[j * k + c] * (hd0[j] - rhs[j]))
             .sum::<f64>()
     });
-    let w = hr.lblt(faer::Side::Lower).solve(&gr);
+    // a Cholesky factor where one exists (then the reduced Hessian is
+    // positive definite, which the caller may use as the second-order
+    // check), Bunch-Kaufman otherwise
+    let (w, positive) = match hr.llt(faer::Side::Lower) {
+        Ok(f) => (f.solve(&gr), true),
+        Err(_) => (hr.lblt(faer::Side::Lower).solve(&gr), false),
+    };
     for (j, dj) in d.iter_mut().enumerate() {
         *dj += (0..k).map(|c| t[j * k + c] * w[(c, 0)]).sum::<f64>();
     }
@@ -455,7 +465,8 @@ fn solve_nullspace(
     let rn = norm_inf(&r1).max(norm_inf(&r2));
     let mut out = d;
     out.extend(y);
-    (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs))).then_some(out)
+    (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs)))
+        .then_some((out, positive))
 }
 
 /// The KKT system as a dense matrix: Bunch-Kaufman L B L' (faer's, with
@@ -660,7 +671,7 @@ mod tests {
         assert!(matches!(round(&mut act), Err(true)));
         assert_eq!(act.vars, vec![1, 0]);
         assert!(act.pinned_vars[0] && act.changes == 1);
-        let (d, _) = round(&mut act).expect("the second round settles");
+        let (d, _, _) = round(&mut act).expect("the second round settles");
         assert!((d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-9);
     }
 
@@ -676,7 +687,7 @@ mod tests {
             rowval: vec![0, 1, 0, 1],
             nzval: vec![1.0, 1.0, 1.0, -1.0],
         };
-        let x = solve_kkt(Vec::new(), &jac, &[0, 1], 0.0, &[1.0, 2.0, 3.0, 1.0])
+        let (x, _) = solve_kkt(Vec::new(), &jac, &[0, 1], 0.0, &[1.0, 2.0, 3.0, 1.0])
             .expect("a nonsingular system");
         for (a, b) in x.iter().zip([2.0, 1.0, 1.5, -0.5]) {
             assert!((a - b).abs() < 1e-12, "{x:?}");
@@ -691,7 +702,7 @@ mod tests {
         let (x, xl, xu) = ([0.5, 0.0], [1.0, -1.0], [1.0, 2.0]);
         let mut act = inactive(2);
         act.vars = vec![2, -1];
-        let (d, lambda) = newton_step(
+        let (d, lambda, _) = newton_step(
             &w,
             &[0.0, 3.0],
             &no_rows(2),

@@ -1,8 +1,9 @@
 //! The local phase: Newton's step with the exact Hessian on the QP's
 //! active set, tried after full steps once the active set has settled, and
-//! first of all after a Newton step that halved the KKT error (then
-//! no QP is solved that iteration: a QP costs 10-12 factorizations, a
-//! Newton step one).
+//! first of all after a Newton step that halved the KKT error or, on a
+//! solve started from a previous answer's multipliers, on the active set
+//! they say (then no QP is solved that iteration: a QP costs 10-12
+//! factorizations, a Newton step one).
 
 use super::eqp::{newton_step, ActiveSet};
 use super::kkt::Kkt;
@@ -18,6 +19,11 @@ const SETTLED_CHANGES: usize = 3;
 /// changes in all: beyond them the attempt is given up.
 const NEWTON_ROUNDS: usize = 6;
 const NEWTON_CHANGES: usize = 8;
+
+/// Longest Newton step (relative, infinity norm) whose positive definite
+/// reduced Hessian stands for the second-order check at the point it
+/// reaches.
+const CERTIFY_STEP: f64 = 1e-6;
 
 /// Largest violation (in the NLP's scaled units) at which a rejected
 /// Newton step gets a second-order correction.
@@ -35,7 +41,8 @@ impl Workspace<'_> {
         judge: &Judge,
         act: &mut ActiveSet,
         bound: f64,
-    ) -> Option<(Accepted, Vec<f64>)> {
+        from_answer: bool,
+    ) -> Option<(Accepted, Vec<f64>, bool)> {
         let mut step = None;
         for _ in 0..NEWTON_ROUNDS {
             if act.changes > NEWTON_CHANGES {
@@ -59,14 +66,14 @@ impl Workspace<'_> {
                 Err(false) => break,
             }
         }
-        let (de, le) = step?;
+        let (de, le, positive) = step?;
         if norm_inf(&de) > bound {
             return None;
         }
         let (p, th) = self.trial(&de, 1.0)?;
         let gd = dot(&self.g, &de);
         if let Some(f_type) = judge.accepts(self, th, p.f, 1.0, gd) {
-            return Some(((p, le, 1.0, f_type), de));
+            return Some(((p, le, 1.0, f_type), de, positive));
         }
         // near a feasible point Newton's full step is rejected mostly for
         // the curvature of the constraints, which grows its violation
@@ -75,8 +82,10 @@ impl Workspace<'_> {
         // matrix. Far from a feasible point a corrected step only leaps
         // further, and one that raises the objective (taken by the filter
         // for a smaller violation) can settle on an active set that is not
-        // the answer's.
-        if th < judge.theta || judge.theta > SOC_VIOLATION {
+        // the answer's. Both guards are for an active set still being
+        // found: on a previous answer's, the change of the problem is the
+        // violation and the objective rises with it.
+        if th < judge.theta || (judge.theta > SOC_VIOLATION && !from_answer) {
             return None;
         }
         let mut jd = vec![0.0; self.m];
@@ -84,7 +93,7 @@ impl Workspace<'_> {
         let c_soc: Vec<f64> = p.c.iter().zip(&jd).map(|(c, j)| c - j).collect();
         // a correction that would change the active set is not taken (the
         // callers drop the set when no step comes back)
-        let (ds, ls) = newton_step(
+        let (ds, ls, positive) = newton_step(
             &self.hess_raw.assembler.matrix,
             &self.g,
             &self.jac.matrix,
@@ -99,11 +108,22 @@ impl Workspace<'_> {
             return None;
         }
         let (ps, ths) = self.trial(&ds, 1.0)?;
-        if ps.f > self.cur.f {
+        if ps.f > self.cur.f && !from_answer {
             return None;
         }
         let f_type = judge.accepts(self, ths, ps.f, 1.0, gd)?;
-        Some(((ps, ls, 1.0, f_type), ds))
+        Some(((ps, ls, 1.0, f_type), ds, positive))
+    }
+
+    /// Records whether the Newton step `de` about to be taken shows the
+    /// point it reaches to pass the second-order check: its reduced Hessian
+    /// was positive definite on its active set (which the point keeps, so
+    /// the check's own active set is at least as large and its null space
+    /// at most as large), and the step is short enough for the Hessian at
+    /// the new point to be the same to the check's tolerance.
+    fn certify(&mut self, de: &[f64], positive: bool) {
+        self.second_order_shown =
+            positive && norm_inf(de) <= CERTIFY_STEP * (1.0 + norm_inf(&self.cur.x));
     }
 
     /// After an accepted Newton step, when the KKT error fell by half, the
@@ -114,6 +134,7 @@ impl Workspace<'_> {
         self.last_err = err;
         // the last Newton step's active set serves this iteration only
         let prev = self.newton_act.take();
+        let from_answer = std::mem::take(&mut self.answer_act);
         if !(try_newton && converging && !self.restoring) {
             return None;
         }
@@ -121,7 +142,9 @@ impl Workspace<'_> {
         act.changes = 0;
         act.pinned_rows.iter_mut().for_each(|p| *p = false);
         act.pinned_vars.iter_mut().for_each(|p| *p = false);
-        let (accepted, de) = self.newton_on(judge, &mut act, self.settings.initial_step_bound)?;
+        let bound = self.settings.initial_step_bound;
+        let (accepted, de, positive) = self.newton_on(judge, &mut act, bound, from_answer)?;
+        self.certify(&de, positive);
         Some((accepted, de, act))
     }
 
@@ -158,7 +181,8 @@ impl Workspace<'_> {
         let mut accepted = None;
         if let (true, Some(qa)) = (try_newton && settled && !tiny, &qp_act) {
             let mut act = qa.clone();
-            if let Some((a, _)) = self.newton_on(judge, &mut act, bound) {
+            if let Some((a, de, positive)) = self.newton_on(judge, &mut act, bound, false) {
+                self.certify(&de, positive);
                 self.flags.push('n');
                 accepted = Some(a);
                 self.newton_act = Some(act);

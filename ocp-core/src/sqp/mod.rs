@@ -20,5 +20,5 @@ pub use elastic::{ELASTIC_STREAK, RESTART_PENALTY};
 pub use hessian::{bfgs_update, convexify};
 pub use result::SqpResult;
 pub use settings::{HessianMode, SettingsError, SqpSettings};
-pub use solver::{solve, solve_from};
+pub use solver::{solve, solve_from, Start};
 pub use status::SqpStatus;

@@ -51,6 +51,11 @@ pub struct SqpResult {
     /// attempts).
     #[serde(default)]
     pub elastic_restart: bool,
+    /// The last step was Newton's on the active set `x` ends on, with a
+    /// reduced Hessian a Cholesky factor showed positive definite: `x`
+    /// passes the second-order check, which is then not computed again.
+    #[serde(default)]
+    pub second_order_shown: bool,
 }
 
 /// `r` ended with `status` at the point `(x, f)` with multipliers

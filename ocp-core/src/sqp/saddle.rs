@@ -5,7 +5,7 @@
 use super::curvature::{negative_curvature, NegativeCurvature};
 use super::log::Log;
 use super::result::SqpResult;
-use super::solver::{solve_once, violation};
+use super::solver::{solve_once, violation, Start};
 use super::SqpSettings;
 use crate::nlp::Nlp;
 use crate::qp::QpSolver;
@@ -62,7 +62,7 @@ pub(super) fn escape_saddles(
             max_iter: iters_left,
             ..settings.clone()
         };
-        let r2 = solve_once(nlp, &x1, Some(&r.lambda), &again, qp, log.observer);
+        let r2 = solve_once(nlp, &x1, Start::Near(&r.lambda), &again, qp, log.observer);
         let lower = r2.objective < r.objective - 1e-9 * (1.0 + r.objective.abs());
         let (iterations, qp_iterations) = (
             r.iterations + r2.iterations,

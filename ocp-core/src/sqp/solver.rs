@@ -47,17 +47,42 @@ pub fn solve(
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
 ) -> SqpResult {
-    solve_from(nlp, x0, None, settings, qp, &Silent)
+    solve_from(nlp, x0, Start::Estimated, settings, qp, &Silent)
 }
 
-/// [`solve`] from `x0` with the constraint multipliers `lambda0` (of this
-/// NLP, at or near `x0`: a previous solve's, to continue it to tighter
-/// tolerances), or, with `None` or an unusable vector, least-squares
-/// estimates. Each iteration and each note goes to `observer`.
+/// The constraint multipliers a solve starts from.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'a> {
+    /// Least-squares estimates at the initial point.
+    Estimated,
+    /// Multipliers near the initial point's (a previous mesh's mapped onto
+    /// this one): the first QP starts from the working set they say.
+    Near(&'a [f64]),
+    /// An answer's multipliers on this same NLP, or on one that differs
+    /// only in its data (a solve continued to a tighter tolerance, a
+    /// re-plan): Newton's step on the active set they say is tried before
+    /// any QP, where near such an answer it is the whole iteration.
+    Answer(&'a [f64]),
+}
+
+impl<'a> Start<'a> {
+    /// The multipliers, if given.
+    pub fn lambda(self) -> Option<&'a [f64]> {
+        match self {
+            Start::Estimated => None,
+            Start::Near(l) | Start::Answer(l) => Some(l),
+        }
+    }
+}
+
+/// [`solve`] from `x0` with the constraint multipliers `start` says (an
+/// unusable vector, of the wrong length or not finite, counts as none:
+/// least-squares estimates). Each iteration and each note goes to
+/// `observer`.
 pub fn solve_from(
     nlp: &dyn Nlp,
     x0: &[f64],
-    lambda0: Option<&[f64]>,
+    lambda0: Start<'_>,
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
     observer: &dyn Observer,
@@ -66,7 +91,7 @@ pub fn solve_from(
     let log = Log { observer, start };
     let r = solve_once(nlp, x0, lambda0, settings, qp, observer);
     let mut r = restart_if_elastic(nlp, x0, lambda0, settings, qp, &log, r);
-    if !settings.second_order || settings.hessian == HessianMode::Bfgs {
+    if !settings.second_order || settings.hessian == HessianMode::Bfgs || r.second_order_shown {
         r.seconds = start.elapsed().as_secs_f64();
         return r;
     }
@@ -81,7 +106,7 @@ pub fn solve_from(
 pub(super) fn solve_once(
     nlp: &dyn Nlp,
     x0: &[f64],
-    lambda0: Option<&[f64]>,
+    lambda0: Start<'_>,
     settings: &SqpSettings,
     qp: &mut dyn QpSolver,
     observer: &dyn Observer,
@@ -90,16 +115,23 @@ pub(super) fn solve_once(
         observer,
         start: Instant::now(),
     };
-    let mut ws = match Workspace::try_new(nlp, x0, lambda0, settings, log) {
+    let mut ws = match Workspace::try_new(nlp, x0, lambda0.lambda(), settings, log) {
         Ok(ws) => ws,
         Err(stop) => return *stop,
     };
     observer.observe(&Event::SqpStart);
     // multipliers of a previous answer (a re-plan, a refined mesh, a
     // solve continued) say its working set: the first QP starts there
-    if lambda0.is_some_and(|l| l.len() == ws.m) {
+    if lambda0.lambda().is_some_and(|l| l.len() == ws.m) {
         let (rows, vars) = ws.working_set();
         qp.hint_working_set(&rows, &vars);
+        // and an answer's set gets Newton's step before any QP (multipliers
+        // mapped from another mesh say that mesh's active set only roughly:
+        // there the QP picks the set)
+        if !ws.bfgs && matches!(lambda0, Start::Answer(_)) {
+            ws.newton_act = Some(ws.answer_set());
+            ws.answer_act = true;
+        }
     }
     match iterate(&mut ws, qp) {
         Ok(never) => match never {},
@@ -113,10 +145,11 @@ fn iterate(ws: &mut Workspace, qp: &mut dyn QpSolver) -> Result<std::convert::In
     for iter in 0..=settings.max_iter {
         let k = ws.measure(iter);
         ws.stop_test(&k, iter)?;
+        ws.second_order_shown = false;
         let near = ws.near(&k);
         // the local phase (Newton's step on the QP's active set with the
         // exact Hessian) is tried after a full step
-        let try_newton = !ws.bfgs && ws.last_step.1 >= 1.0;
+        let try_newton = !ws.bfgs && (ws.last_step.1 >= 1.0 || ws.answer_act);
         ws.update_hessian(try_newton)?;
         let judge = Judge::new(ws, &k);
         let early = ws.newton_first(&judge, &k, try_newton);

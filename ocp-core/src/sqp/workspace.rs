@@ -103,6 +103,14 @@ pub(super) struct Workspace<'a> {
     pub newton_act: Option<ActiveSet>,
     /// The largest of the KKT errors at the last iteration.
     pub last_err: f64,
+    /// Whether `newton_act` is a previous answer's active set, not yet tried.
+    pub answer_act: bool,
+    /// Whether `hvals` holds the exact Hessian of this iteration, not yet
+    /// convexified into `hess`.
+    hess_pending: bool,
+    /// Whether the step that reached the current point shows it to pass
+    /// the second-order check (see [`SqpResult::second_order_shown`]).
+    pub second_order_shown: bool,
 }
 
 impl<'a> Workspace<'a> {
@@ -240,15 +248,15 @@ impl<'a> Workspace<'a> {
             prev_act: None,
             newton_act: None,
             last_err: f64::INFINITY,
+            answer_act: false,
+            hess_pending: false,
+            second_order_shown: false,
         })
     }
 
-    /// The working set the point and the multipliers say, read as a QP
-    /// answer's is: the inequality rows and the variables at a side (to
-    /// 1e-6, relative) with a multiplier of that side's sign or none, as
-    /// (index, side).
-    pub fn working_set(&self) -> (Sided, Sided) {
-        let act = ActiveSet::of_qp(
+    /// The current point's active set read as a QP answer's (a zero step).
+    fn point_set(&self) -> ActiveSet {
+        ActiveSet::of_qp(
             &self.cur.c,
             &vec![0.0; self.m],
             (&self.cl, &self.cu),
@@ -256,7 +264,15 @@ impl<'a> Workspace<'a> {
             &self.cur.x,
             &vec![0.0; self.n],
             (&self.xl, &self.xu),
-        );
+        )
+    }
+
+    /// The working set the point and the multipliers say, read as a QP
+    /// answer's is: the inequality rows and the variables at a side (to
+    /// 1e-6, relative) with a multiplier of that side's sign or none, as
+    /// (index, side).
+    pub fn working_set(&self) -> (Sided, Sided) {
+        let act = self.point_set();
         let sided = |v: &[i8]| -> Sided {
             (v.iter().enumerate())
                 .filter(|&(_, &s)| s == 1 || s == -1)
@@ -264,6 +280,24 @@ impl<'a> Workspace<'a> {
                 .collect()
         };
         (sided(&act.rows), sided(&act.vars))
+    }
+
+    /// The active set a previous answer's multipliers say, for a Newton
+    /// step before the first QP: a row with a multiplier stays on its side
+    /// even where the changed problem moved it off its bound (an obstacle
+    /// moved, a target changed), since that is the constraint the answer
+    /// rests on; the rest as [`Workspace::working_set`] reads them.
+    pub fn answer_set(&self) -> ActiveSet {
+        let mut act = self.point_set();
+        for (i, side) in act.rows.iter_mut().enumerate() {
+            let y = self.lambda[i];
+            if *side == 0 && y > 0.0 && self.cu[i].is_finite() {
+                *side = 1;
+            } else if *side == 0 && y < 0.0 && self.cl[i].is_finite() {
+                *side = -1;
+            }
+        }
+        act
     }
 
     /// `x` with its objective and constraints.
@@ -380,7 +414,8 @@ impl<'a> Workspace<'a> {
         let r = std::mem::replace(&mut self.result, empty_result());
         let point = (self.cur.x.clone(), self.cur.f);
         let multipliers = (self.lambda.clone(), self.zb.clone());
-        let r = done_at(r, (status, None), point, multipliers, self.log.start);
+        let mut r = done_at(r, (status, None), point, multipliers, self.log.start);
+        r.second_order_shown = self.second_order_shown;
         Box::new(finish(self.nlp, r, &self.cl, &self.cu, &self.log))
     }
 
@@ -402,9 +437,10 @@ impl<'a> Workspace<'a> {
         done_at(r, (status, message), point, multipliers, self.log.start)
     }
 
-    /// The QP's Hessian at the current point: the exact one convexified
-    /// element by element (kept unconvexified for Newton's steps when
-    /// `keep_exact`), or the BFGS approximation, plus the proximal term.
+    /// The Hessian at the current point: the exact one (kept for Newton's
+    /// steps when `keep_exact`; convexified element by element for the QP
+    /// by [`Workspace::convexified_hessian`]), or the BFGS approximation
+    /// plus the proximal term.
     pub fn update_hessian(&mut self, keep_exact: bool) -> Result<(), Stop> {
         let s = self.settings;
         if !self.bfgs {
@@ -417,13 +453,28 @@ impl<'a> Workspace<'a> {
             if keep_exact {
                 self.hess_raw.fill(&self.elements, &self.hvals, 0.0);
             }
-            for (el, v) in self.elements.iter().zip(self.hvals.iter_mut()) {
-                convexify(v, el.indices.len(), s.min_eigenvalue);
-            }
+            // the QP's convexified Hessian waits for a QP: an iteration
+            // that takes Newton's step first solves none
+            self.hess_pending = true;
+            return Ok(());
         }
         self.hess
             .fill(&self.elements, &self.hvals, s.min_eigenvalue + self.mu);
         Ok(())
+    }
+
+    /// The QP's Hessian (see [`Workspace::update_hessian`]) made, if it
+    /// waits: each element convexified, the proximal weight added.
+    pub fn convexified_hessian(&mut self) {
+        if !std::mem::take(&mut self.hess_pending) {
+            return;
+        }
+        let s = self.settings;
+        for (el, v) in self.elements.iter().zip(self.hvals.iter_mut()) {
+            convexify(v, el.indices.len(), s.min_eigenvalue);
+        }
+        self.hess
+            .fill(&self.elements, &self.hvals, s.min_eigenvalue + self.mu);
     }
 
     /// No acceptable point along the step: the feasibility restoration
@@ -559,5 +610,6 @@ fn empty_result() -> SqpResult {
         message: None,
         saddle: None,
         elastic_restart: false,
+        second_order_shown: false,
     }
 }
