@@ -520,6 +520,26 @@ fn a_nan_derivative_at_the_guess_is_named_in_the_summary() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Dynamics that depend on nothing (a clock: c' = 1) have no Jacobian
+/// entries; the minimum time to reach c = 2 from 0 is 2. Taking the
+/// Jacobian in chunks as wide as its inputs panicked on a width of 0.
+#[test]
+fn dynamics_of_constants_alone_solve() {
+    let dir = scratch_dir("clock");
+    let f = dir.join("clock.ocp");
+    std::fs::write(
+        &f,
+        "time t in [0, tf];\nvariables { tf in [0.1, 10]; }\nstates { c; }\n\
+         dynamics { der(c) = 1; }\ninitial { c = 0; }\nfinal { c = 2; }\nminimize tf;\n",
+    )
+    .unwrap();
+    let j = solve_json(&[f.to_str().unwrap(), "--quiet"]);
+    assert_eq!(j["status"], "Solved", "{j}");
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!((tf - 2.0).abs() < 1e-9, "tf = {tf}, closed form 2");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// A state the transcription leaves unscaled (no `scale`, no finite bounds
 /// on both sides) whose values pass 100 gets a note in the summary and in
 /// `--json`: here x' = 500 + u - u from x(0) = 0 reaches 500 at t = 1. With

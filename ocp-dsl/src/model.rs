@@ -65,6 +65,12 @@ impl Family {
     }
 
     pub(crate) fn jacobian(&self, z: &[f64], values: &mut [f64]) {
+        // functions of nothing (every derivative a constant): no entry,
+        // and no chunk of width 0 to take
+        if self.jac_inputs.is_empty() {
+            values.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        }
         // the chunk width is the number of inputs that matter (up to 16),
         // so that no lane is wasted
         macro_rules! widths {
@@ -75,7 +81,7 @@ impl Family {
                 }
             };
         }
-        widths!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+        widths!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
     }
 
     fn jacobian_b<const B: usize>(&self, z: &[f64], values: &mut [f64]) {
