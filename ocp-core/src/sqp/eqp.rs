@@ -102,6 +102,14 @@ impl ActiveSet {
     }
 }
 
+/// A Newton system's factors kept for another right-hand side with the
+/// same matrices and active set (a second-order correction).
+pub struct Kept {
+    rows: Vec<i8>,
+    vars: Vec<i8>,
+    kkt: NullSpaceKkt,
+}
+
 /// The Newton step on the active set: (d, lambda, positive) with lambda
 /// over all rows (zero for inactive ones) and `positive` true when the
 /// Hessian was found positive definite on the null space of the active
@@ -109,7 +117,9 @@ impl ActiveSet {
 /// (a multiplier of the wrong sign: the constraint leaves it; an inactive
 /// linearized constraint or bound violated: it joins it), and `active` has
 /// been changed so; `Err(false)` when the KKT matrix is singular or the step
-/// is not finite.
+/// is not finite. `kept` carries the factors from one call to the next
+/// with the same `w_upper` and `jac`: a call on the active set they were
+/// made for solves with them instead of factoring again.
 #[allow(clippy::too_many_arguments)]
 pub fn newton_step(
     w_upper: &Csc,
@@ -120,6 +130,7 @@ pub fn newton_step(
     x: &[f64],
     (xl, xu): (&[f64], &[f64]),
     active: &mut ActiveSet,
+    kept: &mut Option<Kept>,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), bool> {
     let (n, m) = (g.len(), c.len());
     // variables at an active bound move exactly onto it: their columns go
@@ -155,22 +166,6 @@ pub fn newton_step(
     let rows: Vec<usize> = (0..m)
         .filter(|&i| active.rows[i] != 0 && has_free[i])
         .collect();
-    let mut h: Vec<Triplet<usize, usize, f64>> = Vec::new();
-    for col in 0..n {
-        if col_of[col] == usize::MAX {
-            continue;
-        }
-        for p in w_upper.colptr[col]..w_upper.colptr[col + 1] {
-            let (r, v) = (w_upper.rowval[p], w_upper.nzval[p]);
-            if col_of[r] == usize::MAX {
-                continue;
-            }
-            h.push(Triplet::new(col_of[r], col_of[col], v));
-            if r != col {
-                h.push(Triplet::new(col_of[col], col_of[r], v));
-            }
-        }
-    }
     let mut rhs: Vec<f64> = free.iter().map(|&j| -g[j] - wd[j]).collect();
     for &i in &rows {
         let target = match active.rows[i] {
@@ -180,7 +175,36 @@ pub fn newton_step(
         rhs.push(target - c[i] - jd[i]);
     }
     let jf = jac.select_columns(&free);
-    let (sol, positive) = solve_kkt(h, &jf, &rows, 1e-14, &rhs).ok_or(false)?;
+    let reuse = kept
+        .as_ref()
+        .filter(|k| k.rows == active.rows && k.vars == active.vars);
+    let (sol, positive) = if let Some(k) = reuse {
+        k.kkt.solve(&jf, &rhs).ok_or(false)?
+    } else {
+        let mut h: Vec<Triplet<usize, usize, f64>> = Vec::new();
+        for col in 0..n {
+            if col_of[col] == usize::MAX {
+                continue;
+            }
+            for p in w_upper.colptr[col]..w_upper.colptr[col + 1] {
+                let (r, v) = (w_upper.rowval[p], w_upper.nzval[p]);
+                if col_of[r] == usize::MAX {
+                    continue;
+                }
+                h.push(Triplet::new(col_of[r], col_of[col], v));
+                if r != col {
+                    h.push(Triplet::new(col_of[col], col_of[r], v));
+                }
+            }
+        }
+        let (sol, positive, f) = solve_kkt(h, &jf, &rows, 1e-14, &rhs).ok_or(false)?;
+        *kept = f.map(|kkt| Kept {
+            rows: active.rows.clone(),
+            vars: active.vars.clone(),
+            kkt,
+        });
+        (sol, positive)
+    };
     for (k, &j) in free.iter().enumerate() {
         d[j] = sol[k];
     }
@@ -273,7 +297,7 @@ pub fn least_squares_multipliers(
     let identity = (0..n).map(|j| Triplet::new(j, j, 1.0)).collect();
     let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
     rhs.resize(n + rows.len(), 0.0);
-    let Some((sol, _)) = solve_kkt(identity, jac, &rows, 1e-12, &rhs) else {
+    let Some((sol, _, _)) = solve_kkt(identity, jac, &rows, 1e-12, &rhs) else {
         return lambda;
     };
     let est = &sol[n..];
@@ -303,9 +327,10 @@ const PIVOTED_MAX_DIM: usize = 1500;
 /// multi-interval systems are sparser than this.
 const DENSE_SHARE: f64 = 0.05;
 
-/// Solves `[H A'; A -eps I] [d; y] = rhs`, and says whether the system's
+/// Solves `[H A'; A -eps I] [d; y] = rhs`, says whether the system's
 /// reduced Hessian was found positive definite (only the null-space method
-/// finds out; the others say false), where `h` holds the triplets of
+/// finds out; the others say false) and returns that method's factors for
+/// further right-hand sides, where `h` holds the triplets of
 /// `H` (both triangles, over the `n` unknowns) and `A` stacks the Jacobian
 /// rows `rows`: by [`solve_ldl`] (sparse, no pivoting), else (up to
 /// [`PIVOTED_MAX_DIM`]) by faer's sparse LU; a system with more than
@@ -321,14 +346,14 @@ fn solve_kkt(
     rows: &[usize],
     eps: f64,
     rhs: &[f64],
-) -> Option<(Vec<f64>, bool)> {
+) -> Option<(Vec<f64>, bool, Option<NullSpaceKkt>)> {
     let n = jac.ncols;
     let na = rows.len();
     let dim = n + na;
     // every variable at a bound and no active row: nothing to solve (QDLDL
     // indexes its first pivot unchecked, so an empty matrix would panic)
     if dim == 0 {
-        return Some((Vec::new(), true));
+        return Some((Vec::new(), true, None));
     }
     let mut slot = vec![usize::MAX; jac.nrows];
     for (k, &i) in rows.iter().enumerate() {
@@ -349,15 +374,17 @@ fn solve_kkt(
     let small = dim <= PIVOTED_MAX_DIM;
     let dense = small && h.len() as f64 >= DENSE_SHARE * (dim * dim) as f64;
     if dense {
-        if let Some(x) = solve_nullspace(&h, jac, rows, eps, rhs) {
-            return Some(x);
+        if let Some(f) = NullSpaceKkt::new(&h, jac, rows, eps) {
+            if let Some((x, positive)) = f.solve(jac, rhs) {
+                return Some((x, positive, Some(f)));
+            }
         }
         if let Some(x) = solve_dense(&h, dim, rhs) {
-            return Some((x, false));
+            return Some((x, false, None));
         }
     }
     if let Some(x) = solve_ldl(&h, dim, n, rhs) {
-        return Some((x, false));
+        return Some((x, false, None));
     }
     // a pivoted factorization of a large system costs seconds (the sparse
     // LU's column ordering fills them badly, the dense one is cubic), and
@@ -371,102 +398,146 @@ fn solve_kkt(
     let b = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
     let sol = lu.solve(&b);
     let out: Vec<f64> = (0..dim).map(|i| sol[(i, 0)]).collect();
-    out.iter().all(|v| v.is_finite()).then_some((out, false))
+    out.iter()
+        .all(|v| v.is_finite())
+        .then_some((out, false, None))
 }
 
-/// The dense KKT system `[H A'; A -eps I] [d; y] = [r1; r2]` (`h` its
-/// triplets) by the null
-/// space of its rows: `d = d0 + Z w` with `A d0 = r2`, `Z'HZ w = -Z'(H d0 -
-/// r1)` by Cholesky or Bunch-Kaufman, and `y` from the basic columns of `H
-/// d + A'y = r1` (`eps`, tiny, only enters the check). The dense work is an
-/// LU of `A'` and a factorization of `n - na` unknowns (few when many
-/// constraints are active) instead of one of `n + na`. Also says whether
-/// `Z'HZ` is positive definite. None when the rows are dependent or the
-/// residual is above 1e-9 relative to the right-hand side.
-fn solve_nullspace(
-    h: &[Triplet<usize, usize, f64>],
-    jac: &Csc,
-    rows: &[usize],
+/// The dense KKT matrix `[H A'; A -eps I]` (`h` its triplets) factored by
+/// the null space of its rows, for [`NullSpaceKkt::solve`]: `d = d0 + Z w`
+/// with `A d0 = r2`, `Z'HZ w = -Z'(H d0 - r1)` by Cholesky or
+/// Bunch-Kaufman, and `y` from the basic columns of `H d + A'y = r1`
+/// (`eps`, tiny, only enters the check). The dense work is an LU of `A'`
+/// and a factorization of `n - na` unknowns (few when many constraints are
+/// active) instead of one of `n + na`.
+pub(super) struct NullSpaceKkt {
+    ns: crate::nullspace::NullSpace,
+    /// `Z`, row-major `n x k`.
+    t: Vec<f64>,
+    /// The triplets of `H`.
+    hh: Vec<Triplet<usize, usize, f64>>,
+    reduced: Reduced,
+    /// Whether `Z'HZ` is positive definite (its Cholesky factor exists).
+    positive: bool,
+    /// Each Jacobian row's position among the active rows.
+    slot: Vec<usize>,
     eps: f64,
-    rhs: &[f64],
-) -> Option<(Vec<f64>, bool)> {
-    use crate::nullspace::NullSpace;
-    let (n, na) = (jac.ncols, rows.len());
-    let mut slot = vec![usize::MAX; jac.nrows];
-    for (k, &i) in rows.iter().enumerate() {
-        slot[i] = k;
-    }
-    let mut at = faer::Mat::<f64>::zeros(n, na);
-    for col in 0..n {
-        for p in jac.colptr[col]..jac.colptr[col + 1] {
-            if slot[jac.rowval[p]] != usize::MAX {
-                at[(col, slot[jac.rowval[p]])] += jac.nzval[p];
+}
+
+/// The reduced Hessian's factor.
+enum Reduced {
+    Llt(faer::linalg::solvers::Llt<f64>),
+    Lblt(faer::linalg::solvers::Lblt<f64>),
+}
+
+impl NullSpaceKkt {
+    /// The factors, or None when the rows are dependent.
+    fn new(h: &[Triplet<usize, usize, f64>], jac: &Csc, rows: &[usize], eps: f64) -> Option<Self> {
+        use crate::nullspace::NullSpace;
+        let (n, na) = (jac.ncols, rows.len());
+        let mut slot = vec![usize::MAX; jac.nrows];
+        for (k, &i) in rows.iter().enumerate() {
+            slot[i] = k;
+        }
+        let mut at = faer::Mat::<f64>::zeros(n, na);
+        for col in 0..n {
+            for p in jac.colptr[col]..jac.colptr[col + 1] {
+                if slot[jac.rowval[p]] != usize::MAX {
+                    at[(col, slot[jac.rowval[p]])] += jac.nzval[p];
+                }
             }
         }
-    }
-    let ns = NullSpace::new(at)?;
-    let k = n - na;
-    // T = Z, row-major n x k, and d0 with its basic part solving A d0 = r2
-    let t = ns.basis();
-    let mut d = vec![0.0; n];
-    for (&j, v) in ns.basic().iter().zip(ns.solve_basic(&rhs[n..])) {
-        d[j] = v;
-    }
-    // `h` holds the whole KKT matrix; its leading block is H
-    let hh: Vec<_> = h.iter().filter(|tr| tr.row < n && tr.col < n).collect();
-    let h_mul = |x: &[f64]| {
-        let mut y = vec![0.0; n];
+        let ns = NullSpace::new(at)?;
+        let k = n - na;
+        let t = ns.basis();
+        // `h` holds the whole KKT matrix; its leading block is H
+        let hh: Vec<_> = h
+            .iter()
+            .filter(|tr| tr.row < n && tr.col < n)
+            .copied()
+            .collect();
+        let mut ht = vec![0.0; n * k];
         for tr in &hh {
-            y[tr.row] += tr.val * x[tr.col];
-        }
-        y
-    };
-    let mut ht = vec![0.0; n * k];
-    for tr in &hh {
-        let (dst, src) = (tr.row * k, tr.col * k);
-        for c in 0..k {
-            ht[dst + c] += tr.val * t[src + c];
-        }
-    }
-    let tm = faer::MatRef::from_row_major_slice(&t, n, k);
-    let htm = faer::MatRef::from_row_major_slice(&ht, n, k);
-    let hr = tm.transpose() * htm;
-    let hd0 = h_mul(&d);
-    let gr = faer::Mat::<f64>::from_fn(k, 1, |c, _| {
-        -(0..n)
-            .map(|j| t[j * k + c] * (hd0[j] - rhs[j]))
-            .sum::<f64>()
-    });
-    // a Cholesky factor where one exists (then the reduced Hessian is
-    // positive definite, which the caller may use as the second-order
-    // check), Bunch-Kaufman otherwise
-    let (w, positive) = match hr.llt(faer::Side::Lower) {
-        Ok(f) => (f.solve(&gr), true),
-        Err(_) => (hr.lblt(faer::Side::Lower).solve(&gr), false),
-    };
-    for (j, dj) in d.iter_mut().enumerate() {
-        *dj += (0..k).map(|c| t[j * k + c] * w[(c, 0)]).sum::<f64>();
-    }
-    let hd = h_mul(&d);
-    let rb: Vec<f64> = ns.basic().iter().map(|&j| rhs[j] - hd[j]).collect();
-    let y = ns.solve_basic_transposed(&rb);
-    // the residual of the whole system
-    let mut r1: Vec<f64> = (0..n).map(|j| hd[j] - rhs[j]).collect();
-    let mut r2: Vec<f64> = (0..na).map(|k| -eps * y[k] - rhs[n + k]).collect();
-    for col in 0..n {
-        for p in jac.colptr[col]..jac.colptr[col + 1] {
-            let s = slot[jac.rowval[p]];
-            if s != usize::MAX {
-                r1[col] += jac.nzval[p] * y[s];
-                r2[s] += jac.nzval[p] * d[col];
+            let (dst, src) = (tr.row * k, tr.col * k);
+            for c in 0..k {
+                ht[dst + c] += tr.val * t[src + c];
             }
         }
+        let tm = faer::MatRef::from_row_major_slice(&t, n, k);
+        let htm = faer::MatRef::from_row_major_slice(&ht, n, k);
+        let hr = tm.transpose() * htm;
+        // a Cholesky factor where one exists (then the reduced Hessian is
+        // positive definite, which the caller may use as the second-order
+        // check), Bunch-Kaufman otherwise
+        let (reduced, positive) = match hr.llt(faer::Side::Lower) {
+            Ok(f) => (Reduced::Llt(f), true),
+            Err(_) => (Reduced::Lblt(hr.lblt(faer::Side::Lower)), false),
+        };
+        Some(NullSpaceKkt {
+            ns,
+            t,
+            hh,
+            reduced,
+            positive,
+            slot,
+            eps,
+        })
     }
-    let rn = norm_inf(&r1).max(norm_inf(&r2));
-    let mut out = d;
-    out.extend(y);
-    (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs)))
-        .then_some((out, positive))
+
+    /// `[d; y]` for the right-hand side `rhs` (`jac` the rows' matrix the
+    /// factors were made of), and whether `Z'HZ` is positive definite. None
+    /// when the answer is not finite or its residual is above 1e-9
+    /// relative to the right-hand side.
+    fn solve(&self, jac: &Csc, rhs: &[f64]) -> Option<(Vec<f64>, bool)> {
+        let (ns, t, slot, eps) = (&self.ns, &self.t, &self.slot, self.eps);
+        let (n, na) = (jac.ncols, ns.rows());
+        let k = n - na;
+        let h_mul = |x: &[f64]| {
+            let mut y = vec![0.0; n];
+            for tr in &self.hh {
+                y[tr.row] += tr.val * x[tr.col];
+            }
+            y
+        };
+        // d0 with its basic part solving A d0 = r2
+        let mut d = vec![0.0; n];
+        for (&j, v) in ns.basic().iter().zip(ns.solve_basic(&rhs[n..])) {
+            d[j] = v;
+        }
+        let hd0 = h_mul(&d);
+        let gr = faer::Mat::<f64>::from_fn(k, 1, |c, _| {
+            -(0..n)
+                .map(|j| t[j * k + c] * (hd0[j] - rhs[j]))
+                .sum::<f64>()
+        });
+        let w = match &self.reduced {
+            Reduced::Llt(f) => f.solve(&gr),
+            Reduced::Lblt(f) => f.solve(&gr),
+        };
+        for (j, dj) in d.iter_mut().enumerate() {
+            *dj += (0..k).map(|c| t[j * k + c] * w[(c, 0)]).sum::<f64>();
+        }
+        let hd = h_mul(&d);
+        let rb: Vec<f64> = ns.basic().iter().map(|&j| rhs[j] - hd[j]).collect();
+        let y = ns.solve_basic_transposed(&rb);
+        // the residual of the whole system
+        let mut r1: Vec<f64> = (0..n).map(|j| hd[j] - rhs[j]).collect();
+        let mut r2: Vec<f64> = (0..na).map(|k| -eps * y[k] - rhs[n + k]).collect();
+        for col in 0..n {
+            for p in jac.colptr[col]..jac.colptr[col + 1] {
+                let s = slot[jac.rowval[p]];
+                if s != usize::MAX {
+                    r1[col] += jac.nzval[p] * y[s];
+                    r2[s] += jac.nzval[p] * d[col];
+                }
+            }
+        }
+        let rn = norm_inf(&r1).max(norm_inf(&r2));
+        let mut out = d;
+        out.extend(y);
+        (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs)))
+            .then_some((out, self.positive))
+    }
 }
 
 /// The KKT system as a dense matrix: Bunch-Kaufman L B L' (faer's, with
@@ -665,8 +736,19 @@ mod tests {
         let g = [-4.0, -2.0];
         let (x, xl, xu) = ([0.0, 0.0], [-10.0, -10.0], [1.0, 10.0]);
         let jac = no_rows(2);
-        let round =
-            |act: &mut ActiveSet| newton_step(&w, &g, &jac, &[], (&[], &[]), &x, (&xl, &xu), act);
+        let round = |act: &mut ActiveSet| {
+            newton_step(
+                &w,
+                &g,
+                &jac,
+                &[],
+                (&[], &[]),
+                &x,
+                (&xl, &xu),
+                act,
+                &mut None,
+            )
+        };
         let mut act = inactive(2);
         assert!(matches!(round(&mut act), Err(true)));
         assert_eq!(act.vars, vec![1, 0]);
@@ -687,7 +769,7 @@ mod tests {
             rowval: vec![0, 1, 0, 1],
             nzval: vec![1.0, 1.0, 1.0, -1.0],
         };
-        let (x, _) = solve_kkt(Vec::new(), &jac, &[0, 1], 0.0, &[1.0, 2.0, 3.0, 1.0])
+        let (x, _, _) = solve_kkt(Vec::new(), &jac, &[0, 1], 0.0, &[1.0, 2.0, 3.0, 1.0])
             .expect("a nonsingular system");
         for (a, b) in x.iter().zip([2.0, 1.0, 1.5, -0.5]) {
             assert!((a - b).abs() < 1e-12, "{x:?}");
@@ -711,6 +793,7 @@ mod tests {
             &x,
             (&xl, &xu),
             &mut act,
+            &mut None,
         )
         .expect("a step onto the bounds");
         assert_eq!(d, vec![0.5, -1.0]);

@@ -44,6 +44,8 @@ impl Workspace<'_> {
         from_answer: bool,
     ) -> Option<(Accepted, Vec<f64>, bool)> {
         let mut step = None;
+        // the last round's factors serve the correction below
+        let mut kept = None;
         for _ in 0..NEWTON_ROUNDS {
             if act.changes > NEWTON_CHANGES {
                 break;
@@ -57,6 +59,7 @@ impl Workspace<'_> {
                 &self.cur.x,
                 (&self.xl, &self.xu),
                 act,
+                &mut kept,
             ) {
                 Ok(s) => {
                     step = Some(s);
@@ -102,6 +105,7 @@ impl Workspace<'_> {
             &self.cur.x,
             (&self.xl, &self.xu),
             act,
+            &mut kept,
         )
         .ok()?;
         if norm_inf(&ds) > bound {
