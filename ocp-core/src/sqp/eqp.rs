@@ -107,6 +107,8 @@ impl ActiveSet {
 pub struct Kept {
     rows: Vec<i8>,
     vars: Vec<i8>,
+    /// The Jacobian's columns of the free variables the factors are of.
+    jf: Csc,
     kkt: NullSpaceKkt,
 }
 
@@ -174,13 +176,13 @@ pub fn newton_step(
         };
         rhs.push(target - c[i] - jd[i]);
     }
-    let jf = jac.select_columns(&free);
     let reuse = kept
         .as_ref()
         .filter(|k| k.rows == active.rows && k.vars == active.vars);
     let (sol, positive) = if let Some(k) = reuse {
-        k.kkt.solve(&jf, &rhs).ok_or(false)?
+        k.kkt.solve(&k.jf, &rhs).ok_or(false)?
     } else {
+        let jf = jac.select_columns(&free);
         let mut h: Vec<Triplet<usize, usize, f64>> = Vec::new();
         for col in 0..n {
             if col_of[col] == usize::MAX {
@@ -201,6 +203,7 @@ pub fn newton_step(
         *kept = f.map(|kkt| Kept {
             rows: active.rows.clone(),
             vars: active.vars.clone(),
+            jf,
             kkt,
         });
         (sol, positive)
@@ -417,14 +420,13 @@ pub(super) struct NullSpaceKkt {
     /// The triplets of `H`.
     hh: Vec<Triplet<usize, usize, f64>>,
     reduced: Reduced,
-    /// Whether `Z'HZ` is positive definite (its Cholesky factor exists).
-    positive: bool,
     /// Each Jacobian row's position among the active rows.
     slot: Vec<usize>,
     eps: f64,
 }
 
-/// The reduced Hessian's factor.
+/// The reduced Hessian's factor: Cholesky's where it exists, that is where
+/// `Z'HZ` is positive definite.
 enum Reduced {
     Llt(faer::linalg::solvers::Llt<f64>),
     Lblt(faer::linalg::solvers::Lblt<f64>),
@@ -469,16 +471,15 @@ impl NullSpaceKkt {
         // a Cholesky factor where one exists (then the reduced Hessian is
         // positive definite, which the caller may use as the second-order
         // check), Bunch-Kaufman otherwise
-        let (reduced, positive) = match hr.llt(faer::Side::Lower) {
-            Ok(f) => (Reduced::Llt(f), true),
-            Err(_) => (Reduced::Lblt(hr.lblt(faer::Side::Lower)), false),
+        let reduced = match hr.llt(faer::Side::Lower) {
+            Ok(f) => Reduced::Llt(f),
+            Err(_) => Reduced::Lblt(hr.lblt(faer::Side::Lower)),
         };
         Some(NullSpaceKkt {
             ns,
             t,
             hh,
             reduced,
-            positive,
             slot,
             eps,
         })
@@ -536,7 +537,7 @@ impl NullSpaceKkt {
         let mut out = d;
         out.extend(y);
         (out.iter().all(|v| v.is_finite()) && rn <= 1e-9 * (1.0 + norm_inf(rhs)))
-            .then_some((out, self.positive))
+            .then_some((out, matches!(self.reduced, Reduced::Llt(_))))
     }
 }
 
