@@ -2,7 +2,7 @@
 
 use crate::Error;
 pub use ocp_core::observe::PsoReport;
-use ocp_core::problem::WarmStart;
+use ocp_core::problem::{time_span, TimeEnd, WarmStart};
 use ocp_core::seed::pso::{pso_candidates, PsoSettings};
 use ocp_core::seed::{default_guess, spline_guess, InitialGuess};
 use ocp_core::transcription::Trajectory;
@@ -70,6 +70,9 @@ pub(crate) struct Seed<'a> {
     pub name: String,
     pub guess: InitialGuess<'a>,
     pub pso: Option<PsoReport>,
+    /// For a guess from a solution file that starts further along the
+    /// file's path: the file's time it starts from.
+    pub from: Option<f64>,
 }
 
 /// Makes `guess` (not `Auto`) for `model`: one seed, or for a PSO guess
@@ -94,6 +97,7 @@ pub(crate) fn make<'a>(
         name: name.into(),
         guess,
         pso: None,
+        from: None,
     };
     let one = |name: &str, guess| vec![plain(name, guess)];
     Ok(match guess.resolved(model) {
@@ -120,6 +124,7 @@ pub(crate) fn make<'a>(
                 name: "pso".into(),
                 guess: best.guess,
                 pso: Some(report.clone()),
+                from: None,
             }];
             if k > 1 {
                 seeds.push(plain("linear", default_guess(model)));
@@ -128,6 +133,7 @@ pub(crate) fn make<'a>(
                         name: "pso, heading held".into(),
                         guess: held,
                         pso: Some(report),
+                        from: None,
                     });
                 }
                 seeds.push(plain("spline", spline_guess(model)));
@@ -147,13 +153,20 @@ pub(crate) fn make<'a>(
                         name,
                         guess: c.guess,
                         pso: Some(c.report),
+                        from: None,
                     });
                 }
                 seeds.truncate(k);
             }
             seeds
         }
-        Guess::File(path) => one(&path.display().to_string(), file_guess(model, &path)?),
+        Guess::File(path) => {
+            let (guess, from) = file_guess(model, &path)?;
+            vec![Seed {
+                from,
+                ..plain(&path.display().to_string(), guess)
+            }]
+        }
     })
 }
 
@@ -162,7 +175,17 @@ pub(crate) fn make<'a>(
 /// these variables, so a solve on the same mesh starts at the answer's
 /// nodes exactly; else its dense samples by name, linearly interpolated
 /// in normalized time. Its static variables by name either way.
-fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'a>, Error> {
+///
+/// When the model's fixed initial states are not the answer's first ones
+/// but lie on its path at a later time `ts` (the vehicle has moved on
+/// along it), the guess is the answer's remainder from `ts`, on the
+/// model's horizon, with a free end time shortened by `ts - t0`: the tail
+/// of an optimal path is optimal from where it starts, so the re-plan
+/// starts near its answer. `ts` is returned with the guess.
+fn file_guess<'a>(
+    model: &'a dyn OcpModel,
+    path: &Path,
+) -> Result<(InitialGuess<'a>, Option<f64>), Error> {
     let bad = |message: String| Error::GuessFile {
         path: path.into(),
         message,
@@ -176,10 +199,7 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
         .ok_or_else(|| bad("it has no \"dense\" section (write it with ocp solve --out)".into()))?;
     let t: Vec<f64> = serde_json::from_value(dense["t"].clone())
         .map_err(|_| bad("dense.t is not a list of numbers".into()))?;
-    if t.len() < 2
-        || t.windows(2)
-            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
-    {
+    if !increasing(&t) {
         return Err(bad(
             "dense.t must increase and have at least two samples".into()
         ));
@@ -217,14 +237,44 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
             statics[m] = x.clamp(v.lower, v.upper);
         }
     }
-    if let Some(traj) = own_trajectory(model, &j) {
-        return Ok(InitialGuess {
-            statics,
-            warm: warm_start(&j),
-            ..ocp_core::solve::trajectory_guess(traj)
-        });
-    }
     let (t0, tf) = (t[0], t[t.len() - 1]);
+    let shift = shifted_start(model, &t, &xs);
+    if let Some(ts) = shift {
+        if let TimeEnd::Static(i) = info.time.end {
+            let start = time_span(model, &statics).0;
+            let v = &info.statics[i];
+            statics[i] = (start + tf - ts).clamp(v.lower, v.upper);
+        }
+    }
+    // normalized time on the new horizon to normalized time on the file's
+    let from = shift.map_or(0.0, |ts| (ts - t0) / (tf - t0));
+    let remap = move |tau: f64| from + tau * (1.0 - from);
+    if let Some(traj) = own_trajectory(model, &j) {
+        let own = ocp_core::solve::trajectory_guess(traj);
+        let guess = match shift {
+            None => InitialGuess {
+                statics,
+                warm: warm_start(model, &j, t0),
+                ..own
+            },
+            Some(ts) => {
+                let (f, nodes) = (own.trajectory, node_controls(model, &j));
+                let trajectory = move |tau: f64| {
+                    let (x, mut u) = f(remap(tau));
+                    if let Some(nodes) = &nodes {
+                        nodes.fill(t0 + remap(tau) * (tf - t0), &mut u);
+                    }
+                    (x, u)
+                };
+                InitialGuess {
+                    statics,
+                    trajectory: Box::new(trajectory),
+                    warm: warm_start(model, &j, ts),
+                }
+            }
+        };
+        return Ok((guess, shift));
+    }
     let tt = t.clone();
     let at = move |col: &[f64], tau: f64| {
         let s = t0 + tau.clamp(0.0, 1.0) * (tf - t0);
@@ -232,8 +282,10 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
         let w = (s - tt[k - 1]) / (tt[k] - tt[k - 1]);
         col[k - 1] + w * (col[k] - col[k - 1])
     };
+    let nodes = shift.and_then(|_| node_controls(model, &j));
     let trajectory = move |tau: f64| {
         let (mut x, mut u) = (base.trajectory)(tau);
+        let tau = remap(tau);
         for (c, col) in xs.iter().enumerate() {
             if let Some(col) = col {
                 x[c] = at(col, tau);
@@ -244,13 +296,145 @@ fn file_guess<'a>(model: &'a dyn OcpModel, path: &Path) -> Result<InitialGuess<'
                 u[c] = at(col, tau);
             }
         }
+        if let Some(nodes) = &nodes {
+            nodes.fill(t0 + tau * (tf - t0), &mut u);
+        }
         (x, u)
     };
-    Ok(InitialGuess {
+    let guess = InitialGuess {
         statics,
         trajectory: Box::new(trajectory),
         warm: None,
-    })
+    };
+    Ok((guess, shift))
+}
+
+/// Whether `t` has two samples or more, each above the one before (no NaN).
+fn increasing(t: &[f64]) -> bool {
+    t.len() >= 2
+        && (t.windows(2)).all(|w| w[0].partial_cmp(&w[1]) == Some(std::cmp::Ordering::Less))
+}
+
+/// A file's controls at its nodes, by the model's controls.
+struct NodeControls {
+    t: Vec<f64>,
+    /// A column per control of the model, `None` where the file has none.
+    columns: Vec<Option<Vec<f64>>>,
+}
+
+impl NodeControls {
+    /// Writes into `u` each control the file has, linearly interpolated
+    /// between its nodes at time `t` (held beyond the first and last).
+    fn fill(&self, t: f64, u: &mut [f64]) {
+        let n = self.t.len();
+        let k = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let w = ((t - self.t[k - 1]) / (self.t[k] - self.t[k - 1])).clamp(0.0, 1.0);
+        for (c, col) in self.columns.iter().enumerate() {
+            if let Some(col) = col {
+                u[c] = col[k - 1] + w * (col[k] - col[k - 1]);
+            }
+        }
+    }
+}
+
+/// The file's controls at its nodes, for a guess read between the file's
+/// nodes: a bang-bang control's interpolating polynomial swings far past
+/// its bounds there, while its node values do not.
+fn node_controls(model: &dyn OcpModel, j: &serde_json::Value) -> Option<NodeControls> {
+    let nodes = j.get("nodes")?;
+    let t: Vec<f64> = serde_json::from_value(nodes.get("t_controls")?.clone()).ok()?;
+    let ok = |col: &Vec<f64>| col.len() == t.len() && col.iter().all(|v| v.is_finite());
+    if !increasing(&t) {
+        return None;
+    }
+    let columns: Vec<Option<Vec<f64>>> = (model.info().controls.iter())
+        .map(|v| {
+            let col: Vec<f64> =
+                serde_json::from_value(nodes["controls"].get(&v.name)?.clone()).ok()?;
+            ok(&col).then_some(col)
+        })
+        .collect();
+    columns
+        .iter()
+        .any(Option::is_some)
+        .then_some(NodeControls { t, columns })
+}
+
+/// How near, as a root-mean-square share of each state's range over the
+/// path, the model's fixed initial states must lie to the path for the
+/// guess to start there: a point the vehicle has reached along its path,
+/// not a new start that happens to pass near it.
+const ON_PATH: f64 = 0.01;
+
+/// The time `ts` after the path's start at which the path of the dense
+/// samples `t`, `xs` (a column per state, `None` where the file has none)
+/// passes through the model's fixed initial states, when the path's start
+/// does not. `None` for a problem in phases or with a free start, or when
+/// the model fixes no initial state the file has.
+fn shifted_start(model: &dyn OcpModel, t: &[f64], xs: &[Option<Vec<f64>>]) -> Option<f64> {
+    let info = model.info();
+    if !info.phases.is_empty() || !matches!(info.time.start, TimeEnd::Fixed(_)) {
+        return None;
+    }
+    // (column, target, scale) of each fixed initial state the file has
+    let fixed: Vec<(&[f64], f64, f64)> = (info.initial_fixed.iter().zip(xs))
+        .filter_map(|(v, col)| {
+            let (v, col) = (v.as_ref()?, col.as_ref()?);
+            let (lo, hi) = col
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            let range = hi - lo;
+            let scale = if range > 1e-9 {
+                range
+            } else {
+                v.abs().max(1.0)
+            };
+            Some((col.as_slice(), *v, scale))
+        })
+        .collect();
+    if fixed.is_empty() {
+        return None;
+    }
+    // squared distance at sample k plus a share s of the way to k + 1
+    let dist2 = |k: usize, s: f64| {
+        let sum: f64 = (fixed.iter())
+            .map(|(col, v, scale)| {
+                let x = if s > 0.0 {
+                    col[k] + s * (col[k + 1] - col[k])
+                } else {
+                    col[k]
+                };
+                ((x - v) / scale).powi(2)
+            })
+            .sum();
+        sum / fixed.len() as f64
+    };
+    if dist2(0, 0.0) <= ON_PATH * ON_PATH {
+        return None;
+    }
+    // the nearest point of each segment between samples, then the best
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 0..t.len() - 1 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (col, v, scale) in &fixed {
+            let (a, d) = ((col[k] - v) / scale, (col[k + 1] - col[k]) / scale);
+            num -= a * d;
+            den += d * d;
+        }
+        let s = if den > 0.0 {
+            (num / den).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d2 = dist2(k, s);
+        if d2 < best.0 {
+            best = (d2, t[k] + s * (t[k + 1] - t[k]));
+        }
+    }
+    let last = t[t.len() - 1];
+    (best.0 <= ON_PATH * ON_PATH && best.1 < last).then_some(best.1)
 }
 
 /// The file's `trajectory`, if it is one of this model's: the same counts
@@ -275,8 +459,12 @@ fn own_trajectory(model: &dyn OcpModel, j: &serde_json::Value) -> Option<Traject
     Some(traj)
 }
 
-/// The file's NLP multipliers and the mesh they belong to, if it has both.
-fn warm_start(j: &serde_json::Value) -> Option<WarmStart> {
+/// The file's NLP multipliers, the mesh and statics they belong to, if it
+/// has them all, for a guess that starts at the file's time `from`.
+fn warm_start(model: &dyn OcpModel, j: &serde_json::Value, from: f64) -> Option<WarmStart> {
+    let statics = (model.info().statics.iter())
+        .map(|v| j["statics"].get(&v.name)?.as_f64())
+        .collect::<Option<Vec<f64>>>()?;
     let multipliers: Vec<f64> = serde_json::from_value(j.get("multipliers")?.clone()).ok()?;
     let intervals = (j.get("mesh")?.as_array()?.iter())
         .map(|iv| {
@@ -291,5 +479,7 @@ fn warm_start(j: &serde_json::Value) -> Option<WarmStart> {
     (finite && !multipliers.is_empty()).then_some(WarmStart {
         intervals,
         multipliers,
+        statics,
+        from,
     })
 }

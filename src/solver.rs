@@ -78,6 +78,7 @@ impl<'o> Solver<'o> {
         let options = SolveOptions::from_settings(&self.settings);
         let solving = Instant::now();
         let check = self.verify.then_some(self.settings.refine.tol);
+        let guess_from = seeds.first().and_then(|s| s.from);
         let (run, qp_stats, pso, candidates, chosen, skipped) = if seeds.len() > 1 {
             let c = contest(
                 model,
@@ -130,6 +131,7 @@ impl<'o> Solver<'o> {
             run,
             guess,
             pso,
+            guess_from,
             seed_seconds,
             solve_seconds,
             verification,
@@ -156,6 +158,10 @@ pub struct Solution {
     pub guess: Guess,
     /// What the swarm found, for a PSO guess.
     pub pso: Option<PsoReport>,
+    /// For a guess from a solution file whose path passes through the
+    /// model's initial states after its start (a re-plan from further
+    /// along it): the file's time the guess starts from.
+    pub guess_from: Option<f64>,
     /// Seconds spent making the guess.
     pub seed_seconds: f64,
     /// Seconds from the guess to the answer: every candidate's solve (side

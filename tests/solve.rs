@@ -109,6 +109,46 @@ fn out_dir_files_exist_parse_and_restart_a_solve() {
 }
 
 #[test]
+fn a_replan_from_further_along_the_path_starts_from_its_tail() {
+    // the minimum-time double integrator from x = 1, v = 0: u = -1 until
+    // t = 1, then +1, tf = 2; at t = 0.5 the state is x = 7/8, v = -1/2,
+    // and by the principle of optimality the time to go from there is 1.5
+    let dir = scratch_dir("replan-shift");
+    let d = dir.to_str().unwrap();
+    let (code, out, err) = ocp(&[
+        "solve",
+        "models/double_integrator_time.ocp",
+        "--quiet",
+        "--out",
+        d,
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let model = std::fs::read_to_string("models/double_integrator_time.ocp").unwrap();
+    let start = "initial { x = 1; v = 0; }";
+    assert!(model.contains(start));
+    let scene = |initial: &str, name: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, model.replace(start, initial)).unwrap();
+        path.to_string_lossy().to_string()
+    };
+    let solution = dir.join("solution.json").to_string_lossy().to_string();
+    let later = scene("initial { x = 0.875; v = -0.5; }", "later.ocp");
+    let j = solve_json(&[&later, "--guess", &solution]);
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!((tf - 1.5).abs() < 1e-8, "tf = {tf}");
+    let guess = j["guess"].as_str().unwrap();
+    assert!(guess.ends_with("from its t = 0.5000"), "{guess}");
+    // a start off the path is no re-plan from further along it: x = 2,
+    // v = 0 takes 2 sqrt(2)
+    let off = scene("initial { x = 2; v = 0; }", "off.ocp");
+    let j = solve_json(&[&off, "--guess", &solution]);
+    let tf = j["statics"]["tf"].as_f64().unwrap();
+    assert!((tf - 2.0 * 2f64.sqrt()).abs() < 1e-8, "tf = {tf}");
+    assert_eq!(j["guess"].as_str(), Some(solution.as_str()));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn bad_guess_files_and_unwritable_out_give_clear_errors() {
     let dir = scratch_dir("bad");
     let bad = dir.join("bad.json");

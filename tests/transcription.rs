@@ -312,7 +312,7 @@ fn multipliers_mapped_onto_the_same_mesh_come_back() {
         &Silent,
     );
     assert!(r.status.is_success(), "{}", r.status);
-    let mapped = gpm.multipliers_from(&gpm, &r.x, &r.lambda, &r.x);
+    let mapped = gpm.multipliers_from(&gpm, (&r.x, &r.lambda), &r.x, 0.0);
     let big = r.lambda.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (i, (a, b)) in mapped.iter().zip(&r.lambda).enumerate() {
         assert!(

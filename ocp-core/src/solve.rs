@@ -134,8 +134,11 @@ fn solve_warm<'m>(
     let given = match previous
         .filter(|(g, s)| s.sqp.lambda.len() == g.layout.m && s.sqp.x.len() == g.layout.n)
     {
-        Some((g, s)) => Some((gpm.multipliers_from(g, &s.sqp.x, &s.sqp.lambda, &x0), false)),
-        None => warm_multipliers(&gpm, guess).map(|l| (l, true)),
+        Some((g, s)) => Some((
+            gpm.multipliers_from(g, (&s.sqp.x, &s.sqp.lambda), &x0, 0.0),
+            false,
+        )),
+        None => warm_multipliers(&gpm, guess, &x0, &options.gpm),
     }
     .filter(|(l, _)| l.iter().all(|v| v.is_finite()));
     let start = match &given {
@@ -149,12 +152,21 @@ fn solve_warm<'m>(
     Ok((gpm, sol))
 }
 
-/// The guess's multipliers, scaled for `gpm`, if they were solved on the
-/// mesh `gpm` transcribes (the same intervals and points) with no free
-/// breaks.
-fn warm_multipliers(gpm: &Gpm, guess: &InitialGuess) -> Option<Vec<f64>> {
+/// The guess's multipliers, scaled for `gpm` at its first point `x0`:
+/// as they are if they were solved on the mesh `gpm` transcribes (the
+/// same intervals and points, no free breaks) over the same horizon
+/// (`true`: the start is an answer), else mapped from their own mesh
+/// through the costates and the path multipliers' densities in time
+/// (`false`: near one).
+fn warm_multipliers(
+    gpm: &Gpm,
+    guess: &InitialGuess,
+    x0: &[f64],
+    settings: &GpmSettings,
+) -> Option<(Vec<f64>, bool)> {
     let w = guess.warm.as_ref()?;
     let mesh = &gpm.mesh;
+    let (t0, _) = guess.times(gpm.model());
     let same = mesh.intervals.len() == w.intervals.len()
         && (mesh.intervals.iter().zip(&w.intervals)).all(|(iv, &(start, end, points))| {
             !iv.free_start
@@ -162,7 +174,33 @@ fn warm_multipliers(gpm: &Gpm, guess: &InitialGuess) -> Option<Vec<f64>> {
                 && (iv.end - end).abs() <= 1e-12
                 && iv.points == points
         });
-    (same && w.multipliers.len() == gpm.layout.m).then(|| gpm.multipliers_scaled(&w.multipliers))
+    if same && w.from == t0 && w.multipliers.len() == gpm.layout.m {
+        return Some((gpm.multipliers_scaled(&w.multipliers), true));
+    }
+    let breaks: Vec<f64> = (w.intervals.iter().map(|iv| iv.0))
+        .chain(w.intervals.last().map(|iv| iv.1))
+        .collect();
+    let points: Vec<usize> = w.intervals.iter().map(|iv| iv.2).collect();
+    let prev = Gpm::try_new(gpm.model(), Mesh::try_new(&breaks, &points).ok()?, settings).ok()?;
+    if w.multipliers.len() != prev.layout.m || mesh.free_breaks() > 0 {
+        return None;
+    }
+    let at_statics = InitialGuess {
+        statics: w.statics.clone(),
+        trajectory: guess_of_zeros(gpm.model()),
+        warm: None,
+    };
+    let prev_x = prev.initial_point(&at_statics).ok()?;
+    let prev_lambda = prev.multipliers_scaled(&w.multipliers);
+    let lambda = gpm.multipliers_from(&prev, (&prev_x, &prev_lambda), x0, w.from - t0);
+    Some((lambda, false))
+}
+
+/// A trajectory of zeros for `model`, where only the statics of a guess
+/// matter.
+fn guess_of_zeros(model: &dyn OcpModel) -> crate::problem::TrajectoryFn<'static> {
+    let d = model.info().dims();
+    Box::new(move |_| (vec![0.0; d.nx], vec![0.0; d.nu]))
 }
 
 /// The solution in the problem's terms from an SQP result on `gpm`. On a

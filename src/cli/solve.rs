@@ -135,7 +135,10 @@ pub fn run(args: &mut Args) -> Result<i32> {
     let solution = seed_and_solve(model, &settings, &guess, &log, true)?;
     let run = &solution.run;
     let sol = &run.solution;
-    let kind = solution.guess.name();
+    let kind = match solution.guess_from {
+        Some(t) => format!("{} from its t = {t:.4}", solution.guess.name()),
+        None => solution.guess.name(),
+    };
     let t_seed = solution.seed_seconds;
     let total = t_start.elapsed().as_secs_f64();
     let report = solution

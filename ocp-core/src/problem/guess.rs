@@ -29,6 +29,12 @@ pub struct WarmStart {
     /// One per row of that mesh's transcription, in the model's units
     /// ([`crate::solve::OcpSolution::multipliers`]).
     pub multipliers: Vec<f64>,
+    /// The static variables of that solve.
+    pub statics: Vec<f64>,
+    /// The time of that solve at which the guess's horizon starts: its
+    /// own start for a re-solve of its horizon, later for a re-plan from
+    /// further along its path.
+    pub from: f64,
 }
 
 impl InitialGuess<'_> {

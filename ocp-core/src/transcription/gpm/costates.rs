@@ -190,22 +190,42 @@ impl Gpm<'_> {
     /// integral and boundary multipliers as they were. A refined mesh's
     /// first QP then sees the Lagrangian's curvature instead of the
     /// objective's alone.
+    ///
+    /// `offset` is the previous solution's time at this one's `t = 0`: a
+    /// problem started where the previous path was at that time (the
+    /// vehicle moved on along it) has the tail's costates, and path
+    /// multipliers per unit of time, at the same points of the path.
     pub fn multipliers_from(
         &self,
         prev: &Gpm,
-        prev_x: &[f64],
-        prev_lambda: &[f64],
+        (prev_x, prev_lambda): (&[f64], &[f64]),
         x_scaled: &[f64],
+        offset: f64,
     ) -> Vec<f64> {
         let l = &self.layout;
         let profile = prev.multiplier_profile(prev_x, prev_lambda);
         let prev_lam = prev.multipliers_unscaled(prev_lambda);
         let x = self.unscale(x_scaled);
-        let (_, tf) = self.ends(&x);
+        let (t0, tf) = self.ends(&x);
+        // the profile's densities are per unit of the previous horizon's
+        // normalized time, this one's rows per unit of its own
+        let (p0, pf) = prev.ends(&prev.unscale(prev_x));
+        let ratio = if pf > p0 && tf > t0 {
+            (tf - t0) / (pf - p0)
+        } else {
+            1.0
+        };
+        let at = |t: f64| {
+            let (costate, density) = profile.at(t + offset, tf + offset);
+            (
+                costate,
+                density.iter().map(|d| d * ratio).collect::<Vec<_>>(),
+            )
+        };
         let mut lam = vec![0.0; l.m];
         // mu_k = -lambda at the interval's end (lambda(tf) = -mu_K)
         let ends: Vec<Vec<f64>> = (0..l.intervals())
-            .map(|k| profile.at(self.time_at(&x, self.span(&x, k).1), tf).0)
+            .map(|k| at(self.time_at(&x, self.span(&x, k).1)).0)
             .collect();
         for (k, end) in ends.iter().enumerate() {
             for c in 0..l.nx {
@@ -215,7 +235,7 @@ impl Gpm<'_> {
         for nd in &self.nodes {
             let (a, b) = self.span(&x, nd.k);
             let end = &ends[nd.k];
-            let (costate, density) = profile.at(self.time_at(&x, self.frac_at(&x, nd)), tf);
+            let (costate, density) = at(self.time_at(&x, self.frac_at(&x, nd)));
             for c in 0..l.nx {
                 lam[l.defect_row(nd.k, nd.i, c)] = -nd.w * (costate[c] - end[c]);
             }
