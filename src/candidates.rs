@@ -21,7 +21,18 @@ use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 /// Objectives closer than this (relative) are one optimum reached twice.
-const TIE: f64 = 1e-6;
+pub(crate) const TIE: f64 = 1e-6;
+
+/// Whether rank `a` (failed, not verified, objective to minimize) is above
+/// rank `b`: success first, then verified, then an objective lower by more
+/// than `tie` relative.
+pub(crate) fn rank_better(a: (bool, bool, f64), b: (bool, bool, f64), tie: f64) -> bool {
+    match (a.0, a.1).cmp(&(b.0, b.1)) {
+        std::cmp::Ordering::Less => true,
+        std::cmp::Ordering::Greater => false,
+        std::cmp::Ordering::Equal => a.2 < b.2 - tie * b.2.abs().max(1.0),
+    }
+}
 
 /// When this many first candidates all end `LocallyInfeasible`, the later
 /// ones are not solved: two starts in different corridors that each end

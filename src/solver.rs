@@ -2,6 +2,7 @@
 
 use crate::candidates::{contest, Candidate, Contestants};
 use crate::guess::{self, Guess, PsoReport};
+use crate::hops::{hop, Hop};
 use crate::Error;
 use ocp_core::observe::{Event, Observer, Silent};
 use ocp_core::settings::{QpBackend, Settings};
@@ -79,28 +80,27 @@ impl<'o> Solver<'o> {
         let solving = Instant::now();
         let check = self.verify.then_some(self.settings.refine.tol);
         let guess_from = seeds.first().and_then(|s| s.from);
+        let mut hops = Vec::new();
         let (run, qp_stats, pso, candidates, chosen, skipped) = if seeds.len() > 1 {
-            let c = contest(
-                model,
-                &seeds,
-                &options,
-                &Contestants {
-                    backend: self.settings.qp,
-                    check,
-                    threads: self.settings.threads,
-                },
-                self.observer,
-            )?;
+            let how = Contestants {
+                backend: self.settings.qp,
+                check,
+                threads: self.settings.threads,
+            };
+            let c = contest(model, &seeds, &options, &how, self.observer)?;
             let pso = seeds[c.winner].pso.clone();
+            let verified = c.candidates[c.winner].verified;
+            let h = hop(model, c.run, verified, &options, &how, self.settings.hops)?;
+            hops = h.hops;
             let (run, stats) = match options.refine {
                 // the winner's corridor is refined from its first mesh
                 Some(_) => {
-                    let warm = trajectory_guess(c.run.solution.trajectory.clone());
+                    let warm = trajectory_guess(h.run.solution.trajectory.clone());
                     let mut qp = self.qp()?;
                     let run = solve_refined(model, &warm, &options, qp.as_mut(), self.observer)?;
-                    (run, c.qp_stats + qp.stats())
+                    (run, c.qp_stats + h.qp_stats + qp.stats())
                 }
-                None => (c.run, c.qp_stats),
+                None => (h.run, c.qp_stats + h.qp_stats),
             };
             (run, stats, pso, c.candidates, Some(c.winner), c.skipped)
         } else {
@@ -139,6 +139,7 @@ impl<'o> Solver<'o> {
             candidates,
             chosen,
             skipped_candidates: skipped,
+            hops,
         })
     }
 
@@ -178,6 +179,9 @@ pub struct Solution {
     pub candidates: Vec<Candidate>,
     /// Which of [`candidates`](Self::candidates) is the answer.
     pub chosen: Option<usize>,
+    /// The rounds of mesh hops after the candidates that did better, in
+    /// order (empty when none did, or without candidates).
+    pub hops: Vec<Hop>,
     /// Candidates not solved because the first ones all ended
     /// `LocallyInfeasible` (see [`INFEASIBLE_AGREE`](crate::INFEASIBLE_AGREE)).
     pub skipped_candidates: usize,

@@ -359,7 +359,7 @@ fn quadrotor_solves_from_every_guess_to_one_optimum() {
 /// worse basin, 57.5-58.4 s, and from the linear and spline guesses at
 /// 54.26 and 54.40 s (`../shared/auv-reference.md`): every seed must be
 /// solved, collision-free at the nodes, in the good basin (tf below 55 s),
-/// and at least 9 of the 10 at or below the issue's 54.3 s (the spread is
+/// and at least 9 of the 10 at or below issue #21's 54.05 s (the spread is
 /// printed).
 #[test]
 fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
@@ -381,9 +381,9 @@ fn auv_pso_seed_finds_the_good_basin_for_ten_seeds() {
     let (lo, hi) = tfs
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
-    let good = tfs.iter().filter(|&&t| t <= 54.3).count();
-    eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.3 s");
-    assert!(good >= 9, "{good} of 10 at or below 54.3 s: {tfs:?}");
+    let good = tfs.iter().filter(|&&t| t <= 54.05).count();
+    eprintln!("tf over rng 1..10: {lo:.5} to {hi:.5} s, {good} of 10 at or below 54.05 s");
+    assert!(good >= 9, "{good} of 10 at or below 54.05 s: {tfs:?}");
 }
 
 /// A unicycle crossing the path of a disc that moves left at 0.8 m/s.

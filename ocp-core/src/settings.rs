@@ -126,6 +126,10 @@ pub struct Settings {
     /// `threads`: threads for the seeder's swarms and the candidates'
     /// solves (default unset: one per core). The answer does not depend on it.
     pub threads: Option<usize>,
+    /// `hops`: rounds of mesh hops after the candidates (the best answer
+    /// solved on neighbouring meshes and back, kept when it does better;
+    /// default 4, 0 for none).
+    pub hops: usize,
 }
 
 impl Default for Settings {
@@ -142,6 +146,7 @@ impl Default for Settings {
             output: None,
             candidates: None,
             threads: None,
+            hops: 4,
         }
     }
 }
@@ -208,6 +213,7 @@ const SCHEMA: &[(&str, Kind)] = &[
     ("elastic_penalty", Kind::Positive),
     ("candidates", Kind::Int(1)),
     ("threads", Kind::Int(1)),
+    ("hops", Kind::Int(0)),
 ];
 
 impl Settings {
@@ -319,6 +325,7 @@ impl Settings {
             "output" => self.output = Some(t.to_string()),
             "candidates" => self.candidates = Some(n as usize),
             "threads" => self.threads = Some(n as usize),
+            "hops" => self.hops = n as usize,
             _ => unreachable!("every key of SCHEMA is set above"),
         }
         Ok(())

@@ -3,7 +3,7 @@
 
 use crate::nlp::Nlp;
 use crate::observe::{Event, MeshReport, Observer, Silent};
-use crate::problem::InitialGuess;
+use crate::problem::{InitialGuess, WarmStart};
 use crate::problem::{OcpModel, Sense};
 use crate::qp::QpSolver;
 use crate::settings::{MeshMode, Settings};
@@ -350,6 +350,24 @@ pub fn trajectory_guess(traj: Trajectory) -> InitialGuess<'static> {
             (traj.state_at(t), traj.control_at(t))
         }),
         warm: None,
+    }
+}
+
+/// The guess of a solution, with its multipliers on its mesh (when it has
+/// them): a solve on that mesh starts at the answer, one on another mesh
+/// from the multipliers mapped onto it.
+pub fn answer_guess(sol: &OcpSolution) -> InitialGuess<'static> {
+    let warm = (!sol.multipliers.is_empty()).then(|| WarmStart {
+        intervals: (sol.mesh.intervals.iter())
+            .map(|iv| (iv.start, iv.end, iv.points))
+            .collect(),
+        multipliers: sol.multipliers.clone(),
+        statics: sol.statics.clone(),
+        from: sol.trajectory.t0,
+    });
+    InitialGuess {
+        warm,
+        ..trajectory_guess(sol.trajectory.clone())
     }
 }
 

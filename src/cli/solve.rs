@@ -571,6 +571,9 @@ pub fn add_candidates(summary: &str, solution: &Solution) -> String {
         })
         .collect();
     v["candidates_skipped"] = solution.skipped_candidates.into();
+    v["hops"] = (solution.hops.iter())
+        .map(|h| serde_json::json!({"from": h.from, "to": h.to, "via_points": h.via}))
+        .collect();
     v.to_string()
 }
 
@@ -620,6 +623,16 @@ fn print_candidates(solution: &Solution) {
                 None => "",
             },
             winding
+        );
+    }
+    if let Some(first) = solution.hops.first() {
+        let steps: Vec<String> = (solution.hops.iter())
+            .map(|h| format!("{:.8} (via {} points)", h.to, h.via))
+            .collect();
+        println!(
+            "hops      its answer solved on neighbouring meshes and back: {:.8} -> {}",
+            first.from,
+            steps.join(" -> ")
         );
     }
 }
