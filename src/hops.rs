@@ -12,7 +12,7 @@ use crate::Error;
 use ocp_core::observe::Silent;
 use ocp_core::problem::Sense;
 use ocp_core::qp::QpStats;
-use ocp_core::solve::{answer_guess, solve_refined, RefinedSolution, SolveOptions};
+use ocp_core::solve::{answer_guess, solve_refined, OcpSolution, RefinedSolution, SolveOptions};
 use ocp_core::transcription::Mesh;
 use ocp_core::verify::verify;
 use ocp_core::OcpModel;
@@ -69,73 +69,23 @@ pub(crate) fn hop(
     };
     let threads = how
         .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .clamp(1, meshes.len().max(1));
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let rank = |sol: &OcpSolution, verified: Option<bool>| {
+        let obj = if sol.objective.is_finite() {
+            sign * sol.objective
+        } else {
+            f64::INFINITY
+        };
+        (!sol.status.is_success(), verified != Some(true), obj)
+    };
     let (mut hops, mut qp_stats) = (Vec::new(), QpStats::default());
+    let tried: Vec<&Mesh> = meshes.iter().collect();
     for _ in 0..rounds {
-        if meshes.is_empty() || !run.solution.status.is_success() {
+        if tried.is_empty() || !run.solution.status.is_success() {
             break;
         }
-        let start = &run.solution;
-        let next = AtomicUsize::new(0);
-        type Outcome = Option<(RefinedSolution, Option<bool>, QpStats)>;
-        let results: Mutex<Vec<Outcome>> = Mutex::new(vec![None; meshes.len()]);
-        let work = || loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= meshes.len() {
-                break;
-            }
-            let there = SolveOptions {
-                mesh: meshes[i].clone(),
-                ..first.clone()
-            };
-            // a hop that fails or panics is a hop less, not an error
-            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                let mut qp = qp_solver(how.backend).ok()?;
-                let away = solve_refined(model, &answer_guess(start), &there, qp.as_mut(), &Silent)
-                    .ok()?;
-                if !away.solution.status.is_success() {
-                    return None;
-                }
-                let back = solve_refined(
-                    model,
-                    &answer_guess(&away.solution),
-                    &first,
-                    qp.as_mut(),
-                    &Silent,
-                )
-                .ok()?;
-                let verified = how
-                    .check
-                    .filter(|_| back.solution.status.is_success())
-                    .map(|tol| {
-                        let mut v = verify(model, &back.solution.trajectory, 100);
-                        v.judge(tol);
-                        v.verified
-                    });
-                Some((back, verified, qp.stats()))
-            }))
-            .unwrap_or(None);
-            if let Ok(mut r) = results.lock() {
-                r[i] = outcome;
-            }
-        };
-        std::thread::scope(|s| {
-            for _ in 1..threads {
-                s.spawn(work);
-            }
-            work();
-        });
-        let results = results.into_inner().unwrap_or_default();
+        let mut results = hop_from(model, &run.solution, &tried, &first, how, threads);
         qp_stats = (results.iter().flatten()).fold(qp_stats, |acc, (_, _, s)| acc + *s);
-        let rank = |sol: &ocp_core::solve::OcpSolution, verified: Option<bool>| {
-            let obj = if sol.objective.is_finite() {
-                sign * sol.objective
-            } else {
-                f64::INFINITY
-            };
-            (!sol.status.is_success(), verified != Some(true), obj)
-        };
         // the first best, so that equal answers keep the meshes' order
         let mut best: Option<usize> = None;
         for (i, r) in results.iter().enumerate() {
@@ -151,9 +101,7 @@ pub(crate) fn hop(
                 }
             }
         }
-        let Some(j) = best else { break };
-        let mut results = results;
-        let Some((back, v, _)) = results[j].take() else {
+        let Some((j, (back, v, _))) = best.and_then(|j| Some((j, results[j].take()?))) else {
             break;
         };
         if !rank_better(rank(&back.solution, v), rank(&run.solution, verified), TIE) {
@@ -162,7 +110,7 @@ pub(crate) fn hop(
         hops.push(Hop {
             from: run.solution.objective,
             to: back.solution.objective,
-            via: meshes[j].total_points(),
+            via: tried[j].total_points(),
         });
         (run, verified) = (back, v);
     }
@@ -171,6 +119,71 @@ pub(crate) fn hop(
         hops,
         qp_stats,
     })
+}
+
+/// One solve's outcome in a round of hops: the answer back on the first
+/// mesh, whether it is verified, and the QP counts of both solves.
+type Outcome = Option<(RefinedSolution, Option<bool>, QpStats)>;
+
+/// Solves `start` on each of `meshes` and each answer back on `first`'s
+/// mesh, on up to `threads` threads; `None` for a hop that failed.
+fn hop_from(
+    model: &dyn OcpModel,
+    start: &OcpSolution,
+    meshes: &[&Mesh],
+    first: &SolveOptions,
+    how: &Contestants,
+    threads: usize,
+) -> Vec<Outcome> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Outcome>> = Mutex::new(vec![None; meshes.len()]);
+    let work = || loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        if i >= meshes.len() {
+            break;
+        }
+        let there = SolveOptions {
+            mesh: meshes[i].clone(),
+            ..first.clone()
+        };
+        // a hop that fails or panics is a hop less, not an error
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut qp = qp_solver(how.backend).ok()?;
+            let away =
+                solve_refined(model, &answer_guess(start), &there, qp.as_mut(), &Silent).ok()?;
+            if !away.solution.status.is_success() {
+                return None;
+            }
+            let back = solve_refined(
+                model,
+                &answer_guess(&away.solution),
+                first,
+                qp.as_mut(),
+                &Silent,
+            )
+            .ok()?;
+            let verified = how
+                .check
+                .filter(|_| back.solution.status.is_success())
+                .map(|tol| {
+                    let mut v = verify(model, &back.solution.trajectory, 100);
+                    v.judge(tol);
+                    v.verified
+                });
+            Some((back, verified, qp.stats()))
+        }))
+        .unwrap_or(None);
+        if let Ok(mut r) = results.lock() {
+            r[i] = outcome;
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 1..threads.clamp(1, meshes.len().max(1)) {
+            s.spawn(work);
+        }
+        work();
+    });
+    results.into_inner().unwrap_or_default()
 }
 
 /// The neighbouring meshes of `mesh`: its intervals with their points
