@@ -23,6 +23,26 @@ use std::time::Instant;
 /// Objectives closer than this (relative) are one optimum reached twice.
 pub(crate) const TIE: f64 = 1e-6;
 
+/// An answer's rank, lowest best: failed, not verified, then the objective
+/// to minimize (the user's negated for a maximum, infinite when not finite).
+pub(crate) fn rank_of(
+    model: &dyn OcpModel,
+    status: SqpStatus,
+    verified: Option<bool>,
+    objective: f64,
+) -> (bool, bool, f64) {
+    let sign = match model.info().sense {
+        Sense::Minimize => 1.0,
+        Sense::Maximize => -1.0,
+    };
+    let obj = if objective.is_finite() {
+        sign * objective
+    } else {
+        f64::INFINITY
+    };
+    (!status.is_success(), verified != Some(true), obj)
+}
+
 /// Whether rank `a` (failed, not verified, objective to minimize) is above
 /// rank `b`: success first, then verified, then an objective lower by more
 /// than `tie` relative.
@@ -214,22 +234,8 @@ pub(crate) fn contest(
         // a thread that died leaves its slot empty: an error, not a candidate less
         runs.push(r.ok_or(Error::Candidates)??);
     }
-    let sign = match model.info().sense {
-        Sense::Minimize => 1.0,
-        Sense::Maximize => -1.0,
-    };
     let candidates: Vec<Candidate> = runs.iter().map(|(_, _, c)| c.clone()).collect();
-    let rank = |c: &Candidate| {
-        (
-            !c.status.is_success(),
-            c.verified != Some(true),
-            if c.objective.is_finite() {
-                sign * c.objective
-            } else {
-                f64::INFINITY
-            },
-        )
-    };
+    let rank = |c: &Candidate| rank_of(model, c.status, c.verified, c.objective);
     let best = (0..candidates.len())
         .min_by(|&a, &b| {
             let (ra, rb) = (rank(&candidates[a]), rank(&candidates[b]));

@@ -260,9 +260,10 @@ fn file_guess<'a>(
             Some(ts) => {
                 let (f, nodes) = (own.trajectory, node_controls(model, &j));
                 let trajectory = move |tau: f64| {
-                    let (x, mut u) = f(remap(tau));
+                    let tau = remap(tau);
+                    let (x, mut u) = f(tau);
                     if let Some(nodes) = &nodes {
-                        nodes.fill(t0 + remap(tau) * (tf - t0), &mut u);
+                        nodes.fill(t0 + tau * (tf - t0), &mut u);
                     }
                     (x, u)
                 };
@@ -276,12 +277,7 @@ fn file_guess<'a>(
         return Ok((guess, shift));
     }
     let tt = t.clone();
-    let at = move |col: &[f64], tau: f64| {
-        let s = t0 + tau.clamp(0.0, 1.0) * (tf - t0);
-        let k = tt.partition_point(|&x| x <= s).clamp(1, tt.len() - 1);
-        let w = (s - tt[k - 1]) / (tt[k] - tt[k - 1]);
-        col[k - 1] + w * (col[k] - col[k - 1])
-    };
+    let at = move |col: &[f64], tau: f64| lerp_at(&tt, col, t0 + tau * (tf - t0));
     let nodes = shift.and_then(|_| node_controls(model, &j));
     let trajectory = move |tau: f64| {
         let (mut x, mut u) = (base.trajectory)(tau);
@@ -326,15 +322,20 @@ impl NodeControls {
     /// Writes into `u` each control the file has, linearly interpolated
     /// between its nodes at time `t` (held beyond the first and last).
     fn fill(&self, t: f64, u: &mut [f64]) {
-        let n = self.t.len();
-        let k = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
-        let w = ((t - self.t[k - 1]) / (self.t[k] - self.t[k - 1])).clamp(0.0, 1.0);
         for (c, col) in self.columns.iter().enumerate() {
             if let Some(col) = col {
-                u[c] = col[k - 1] + w * (col[k] - col[k - 1]);
+                u[c] = lerp_at(&self.t, col, t);
             }
         }
     }
+}
+
+/// `col`, sampled at the increasing times `ts` (two or more), linearly
+/// interpolated at `t` and held beyond the first and last sample.
+fn lerp_at(ts: &[f64], col: &[f64], t: f64) -> f64 {
+    let k = ts.partition_point(|&x| x <= t).clamp(1, ts.len() - 1);
+    let w = ((t - ts[k - 1]) / (ts[k] - ts[k - 1])).clamp(0.0, 1.0);
+    col[k - 1] + w * (col[k] - col[k - 1])
 }
 
 /// The file's controls at its nodes, for a guess read between the file's
@@ -400,14 +401,7 @@ fn shifted_start(model: &dyn OcpModel, t: &[f64], xs: &[Option<Vec<f64>>]) -> Op
     // squared distance at sample k plus a share s of the way to k + 1
     let dist2 = |k: usize, s: f64| {
         let sum: f64 = (fixed.iter())
-            .map(|(col, v, scale)| {
-                let x = if s > 0.0 {
-                    col[k] + s * (col[k + 1] - col[k])
-                } else {
-                    col[k]
-                };
-                ((x - v) / scale).powi(2)
-            })
+            .map(|(col, v, scale)| ((col[k] + s * (col[k + 1] - col[k]) - v) / scale).powi(2))
             .sum();
         sum / fixed.len() as f64
     };

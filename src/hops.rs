@@ -6,11 +6,10 @@
 //! first mesh from there, the SQP often ends at a lower optimum of it.
 //! Rounds of hops go on while one of them does better.
 
-use crate::candidates::{rank_better, Contestants, TIE};
+use crate::candidates::{rank_better, rank_of, Contestants, TIE};
 use crate::solver::qp_solver;
 use crate::Error;
 use ocp_core::observe::Silent;
-use ocp_core::problem::Sense;
 use ocp_core::qp::QpStats;
 use ocp_core::solve::{answer_guess, solve_refined, OcpSolution, RefinedSolution, SolveOptions};
 use ocp_core::transcription::Mesh;
@@ -63,20 +62,11 @@ pub(crate) fn hop(
         ..options.clone()
     };
     let meshes = neighbours(&first.mesh);
-    let sign = match model.info().sense {
-        Sense::Minimize => 1.0,
-        Sense::Maximize => -1.0,
-    };
     let threads = how
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let rank = |sol: &OcpSolution, verified: Option<bool>| {
-        let obj = if sol.objective.is_finite() {
-            sign * sol.objective
-        } else {
-            f64::INFINITY
-        };
-        (!sol.status.is_success(), verified != Some(true), obj)
+        rank_of(model, sol.status, verified, sol.objective)
     };
     let (mut hops, mut qp_stats) = (Vec::new(), QpStats::default());
     let tried: Vec<&Mesh> = meshes.iter().collect();

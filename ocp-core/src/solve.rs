@@ -177,12 +177,15 @@ fn warm_multipliers(
     if same && w.from == t0 && w.multipliers.len() == gpm.layout.m {
         return Some((gpm.multipliers_scaled(&w.multipliers), true));
     }
+    if mesh.free_breaks() > 0 {
+        return None;
+    }
     let breaks: Vec<f64> = (w.intervals.iter().map(|iv| iv.0))
         .chain(w.intervals.last().map(|iv| iv.1))
         .collect();
     let points: Vec<usize> = w.intervals.iter().map(|iv| iv.2).collect();
     let prev = Gpm::try_new(gpm.model(), Mesh::try_new(&breaks, &points).ok()?, settings).ok()?;
-    if w.multipliers.len() != prev.layout.m || mesh.free_breaks() > 0 {
+    if w.multipliers.len() != prev.layout.m {
         return None;
     }
     let at_statics = InitialGuess {
